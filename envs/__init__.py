@@ -1,0 +1,1 @@
+"""Gymnasium environments for motor-suspension design search (built in its own issue)."""

@@ -1,0 +1,137 @@
+"""Command line: ``python -m mbs simulate | modes | irregularity`` (see ``--help`` of each)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from . import irregularity
+from .contact import TREADS
+from .errors import ParameterError, SolverError
+from .model import Scenario
+from .parameters import Parameters, parse_assignments
+from .simulation import ENGINES, simulate
+from .track import TRACK_OPTIONS
+from .vehicle import MOTOR_OPTIONS
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m mbs", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="run one vehicle-track simulation and print a summary")
+    sim.add_argument("--engine", choices=ENGINES, default="newmark")
+    sim.add_argument("--speed", type=float, default=250.0, metavar="KMH", help="train speed (km/h)")
+    sim.add_argument("--duration", type=float, default=10.0, metavar="S", help="simulated time (s)")
+    sim.add_argument("--dt", type=float, default=5e-4, metavar="S", help="time step (s)")
+    sim.add_argument("--track", choices=TRACK_OPTIONS, default="ballasted")
+    sim.add_argument("--irregularity", choices=irregularity.IRREGULARITY_OPTIONS, default=None,
+                     help="default: german-low at >= 250 km/h, german-high below (the paper's choice)")
+    sim.add_argument("--wavelengths", type=float, nargs=2, default=(1.0, 80.0), metavar=("MIN", "MAX"),
+                     help="irregularity wavelength band (m)")
+    sim.add_argument("--seed", type=int, default=0, help="irregularity realisation")
+    sim.add_argument("--motor", choices=MOTOR_OPTIONS, default="elastic")
+    sim.add_argument("--rotor-speed", type=float, default=None, metavar="RAD_PER_S",
+                     help="rotor speed (rad/s); default 392 rad/s at 200 km/h, proportional to speed")
+    sim.add_argument("--eccentricity", type=float, default=None, metavar="M",
+                     help="rotor eccentricity e (m), default 1.5e-4")
+    sim.add_argument("--tread", choices=TREADS, default="worn")
+    sim.add_argument("--discard", type=float, default=0.0, metavar="S",
+                     help="leading seconds left out of the statistics")
+    sim.add_argument("--sleepers", type=int, default=None, help="sleepers in the track window")
+    sim.add_argument("--modes", type=int, default=None, help="rail modes (default 2 per sleeper)")
+    sim.add_argument("--beta", type=float, default=0.25, help="Newmark beta")
+    sim.add_argument("--gamma", type=float, default=0.5, help="Newmark gamma")
+    _add_set(sim)
+    sim.add_argument("--output", metavar="FILE", help="time histories (.npz or .csv)")
+    sim.add_argument("--json", metavar="FILE", help="inputs, metrics and wall time as JSON")
+    sim.add_argument("--plot", metavar="FILE.png", help="time histories and PSDs of motor 1 and car body")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    md = sub.add_parser("modes", help="eigen analysis of the vehicle on the rigid track")
+    md.add_argument("--motor", choices=MOTOR_OPTIONS, default="elastic")
+    md.add_argument("--tread", choices=TREADS, default="worn")
+    _add_set(md)
+    md.add_argument("--json", metavar="FILE")
+
+    ir = sub.add_parser("irregularity", help="write a random track irregularity sample")
+    ir.add_argument("--spectrum", choices=tuple(irregularity.SPECTRA), default="german-high")
+    ir.add_argument("--length", type=float, default=1000.0, metavar="M")
+    ir.add_argument("--dx", type=float, default=0.25, metavar="M")
+    ir.add_argument("--seed", type=int, default=0)
+    ir.add_argument("--wavelengths", type=float, nargs=2, default=(1.0, 80.0), metavar=("MIN", "MAX"))
+    ir.add_argument("--output", metavar="FILE.csv", required=True)
+    return ap
+
+
+def _add_set(p):
+    p.add_argument("--set", action="append", default=[], metavar="SYMBOL=VALUE",
+                   help=f"override a parameter by its symbol (repeatable): {', '.join(Parameters.symbols())}")
+
+
+def _params(args) -> Parameters:
+    overrides = parse_assignments(args.set)
+    if getattr(args, "eccentricity", None) is not None:
+        overrides["e"] = args.eccentricity
+    return Parameters.from_overrides(overrides)
+
+
+def _simulate(args) -> int:
+    kw = {}
+    if args.sleepers is not None:
+        kw["n_sleepers"] = args.sleepers
+    if args.modes is not None:
+        kw["n_modes"] = args.modes
+    sc = Scenario(params=_params(args), speed_kmh=args.speed, duration=args.duration, dt=args.dt,
+                  track=args.track, irregularity=args.irregularity, seed=args.seed,
+                  wavelengths=tuple(args.wavelengths), motor=args.motor, rotor_speed=args.rotor_speed,
+                  tread=args.tread, discard=args.discard, newmark_beta=args.beta,
+                  newmark_gamma=args.gamma, **kw)
+    res = simulate(sc, engine=args.engine, progress=False if args.quiet else None)
+    print(res.summary())
+    if args.output:
+        res.save(args.output)
+    if args.json:
+        res.to_json(args.json)
+    if args.plot:
+        res.plot(args.plot)
+    return 0
+
+
+def _modes(args) -> int:
+    from .modes import eigen_analysis
+    modes = eigen_analysis(_params(args), args.motor, args.tread)
+    print(f"{'#':>3} {'f [Hz]':>10} {'zeta':>8}  label")
+    for i, m in enumerate(modes, 1):
+        print(f"{i:3d} {m['frequency_hz']:10.3f} {m['damping_ratio']:8.4f}  {m['label']}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"motor": args.motor, "frequencies_hz": [m["frequency_hz"] for m in modes],
+                       "modes": modes}, f, indent=2)
+    return 0
+
+
+def _irregularity(args) -> int:
+    if not (np.isfinite(args.dx) and 0 < args.dx <= 10.0):
+        raise ParameterError(f"dx must be in (0, 10] m, got {args.dx}")
+    if not (np.isfinite(args.length) and 0 < args.length <= 1e6):
+        raise ParameterError(f"length must be in (0, 1e6] m, got {args.length}")
+    prof = irregularity.sample(args.spectrum, args.length - irregularity.PROFILE_START, args.seed,
+                               tuple(args.wavelengths))
+    x = np.arange(0.0, args.length + 0.5 * args.dx, args.dx)
+    np.savetxt(args.output, np.column_stack([x, prof(x)]), delimiter=",", header="x_m,z_m",
+               comments="", fmt="%.9e")
+    print(f"wrote {len(x)} points of {args.spectrum} (seed {args.seed}) to {args.output}; "
+          f"RMS {np.std(prof(x)) * 1e3:.3f} mm")
+    return 0
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return {"simulate": _simulate, "modes": _modes, "irregularity": _irregularity}[args.command](args)
+    except (ParameterError, SolverError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,1 @@
+"""Engines: independent ways to integrate the same coupled model (mbs.model.CoupledModel)."""

@@ -1,0 +1,113 @@
+"""Vertical track irregularity: German spectra and random profile samples.
+
+Spectrum (one-sided, m^2/(rad/m), Omega in rad/m), Table 2 of the paper::
+
+    S_v(Omega) = A_v Omega_c^2 / ((Omega^2 + Omega_r^2) (Omega^2 + Omega_c^2))
+
+Samples are made by the spectral representation method (harmonic superposition with random
+phases, Shinozuka & Deodatis): z(x) = sum_j a_j cos(Omega_j x + phi_j) with
+a_j = sqrt(2 S_v(Omega_j) dOmega) for a one-sided S_v, Omega_j = j dOmega inside the wavelength
+band, phi_j uniform on [0, 2 pi) from the seed. The sum is evaluated on a grid by an inverse real
+FFT. The grid always starts at x = PROFILE_START and its length is 4096 m times a power of two, so
+the realisation for a seed does not depend on the run length (a shorter run sees a prefix of a
+longer one's profile). Wheels read the profile through a cubic spline.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from .errors import ParameterError
+
+SPECTRA = {
+    # name: (A_v m^2 rad/m, Omega_c rad/m, Omega_r rad/m)
+    "german-low": (4.032e-7, 0.8246, 0.0206),
+    "german-high": (1.080e-6, 0.8246, 0.0206),
+}
+IRREGULARITY_OPTIONS = (*SPECTRA, "none")
+PROFILE_START = -50.0   # m; the vehicle's last wheel starts at -2 (Lc + Lt)
+BASE_LENGTH = 4096.0    # m
+DX = 0.025              # m, grid step of the sampled profile
+
+
+def default_class(speed_kmh: float) -> str:
+    """The paper's choice: low interference at 250 km/h and above, high interference below."""
+    return "german-low" if speed_kmh >= 250.0 else "german-high"
+
+
+def psd(spectrum: str, omega) -> np.ndarray:
+    """One-sided PSD S_v (m^2/(rad/m)) at spatial frequencies omega (rad/m)."""
+    if spectrum not in SPECTRA:
+        raise ParameterError(f"spectrum must be one of {tuple(SPECTRA)}, got {spectrum!r}")
+    A, wc, wr = SPECTRA[spectrum]
+    w2 = np.asarray(omega, dtype=float) ** 2
+    return A * wc**2 / ((w2 + wr**2) * (w2 + wc**2))
+
+
+def band_rms(spectrum: str, wavelengths=(1.0, 80.0)) -> float:
+    """RMS (m) of the profile over a wavelength band (m), by quadrature of the PSD."""
+    from scipy.integrate import quad
+    lo, hi = 2 * np.pi / wavelengths[1], 2 * np.pi / wavelengths[0]
+    return float(np.sqrt(quad(lambda w: psd(spectrum, w), lo, hi, limit=200)[0]))
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A sampled profile z(x) (m, positive down = rail lower) on a regular grid."""
+    spectrum: str
+    seed: int
+    wavelengths: tuple
+    x: np.ndarray
+    z: np.ndarray
+
+    def __call__(self, s) -> np.ndarray:
+        """Irregularity (m) at global track positions s (m)."""
+        s = np.asarray(s, dtype=float)
+        if s.size and (s.min() < self.x[0] or s.max() > self.x[-1]):
+            raise ParameterError(
+                f"track position outside the sampled profile [{self.x[0]:.1f}, {self.x[-1]:.1f}] m")
+        return self._spline(s)
+
+    @property
+    def _spline(self):
+        # built lazily and cached on the instance (frozen dataclass: set through __dict__)
+        sp = self.__dict__.get("_sp")
+        if sp is None:
+            sp = CubicSpline(self.x, self.z)
+            self.__dict__["_sp"] = sp
+        return sp
+
+
+def check_band(wavelengths) -> tuple[float, float]:
+    try:
+        lo, hi = (float(w) for w in wavelengths)
+    except (TypeError, ValueError):
+        raise ParameterError(f"wavelengths must be two numbers (min, max) in m, got {wavelengths!r}")
+    if not (np.isfinite(lo) and np.isfinite(hi)) or not (4 * DX <= lo < hi <= BASE_LENGTH / 4):
+        raise ParameterError(
+            f"wavelength band must satisfy {4 * DX} <= min < max <= {BASE_LENGTH / 4} m, got ({lo}, {hi})")
+    return lo, hi
+
+
+def sample(spectrum: str, length: float, seed: int = 0, wavelengths=(1.0, 80.0)) -> Profile:
+    """A random profile covering [PROFILE_START, PROFILE_START + length'] with length' >= length."""
+    lo, hi = check_band(wavelengths)
+    if spectrum not in SPECTRA:
+        raise ParameterError(f"spectrum must be one of {tuple(SPECTRA)}, got {spectrum!r}")
+    if not np.isfinite(length) or length <= 0:
+        raise ParameterError(f"profile length must be positive and finite, got {length}")
+    total = BASE_LENGTH
+    while total < length:
+        total *= 2
+    n = int(round(total / DX))
+    d_omega = 2 * np.pi / total
+    j = np.arange(n // 2 + 1)
+    omega = j * d_omega
+    band = (omega >= 2 * np.pi / hi) & (omega <= 2 * np.pi / lo)
+    amp = np.where(band, np.sqrt(2.0 * psd(spectrum, omega) * d_omega), 0.0)
+    phases = np.random.default_rng(seed).uniform(0.0, 2 * np.pi, size=j.size)
+    z = np.fft.irfft(0.5 * n * amp * np.exp(1j * phases), n)
+    x = PROFILE_START + np.arange(n) * DX
+    return Profile(spectrum, int(seed), (lo, hi), x, z)

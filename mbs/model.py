@@ -1,0 +1,273 @@
+"""A scenario (what to simulate) and the coupled model assembled from it (what engines solve).
+
+The coupled model is linear except for the four Hertz contacts:
+
+    M_v qdd_v + C_v qd_v + K_v q_v = f_g + f_u cos(w t) - W^T P          (vehicle, q_v)
+    M_t qdd_t + C_t qd_t + K_t q_t = Phi(xi(t))^T P                      (track window, q_t)
+    P_n = hertz(delta_n),  delta_n = W_n q_v - Phi_n(xi_n) q_t - z_v,n(t)
+
+W picks the wheelset bounce coordinates, Phi_n the rail mode shapes at wheel n's position xi_n in
+the track window. Everything here is shared by the engines: matrices, contact constant, wheel
+positions and window shifts per time step, irregularity seen by each wheel, static equilibrium.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, asdict
+
+import numpy as np
+
+from . import contact, irregularity
+from .errors import ParameterError
+from .parameters import Parameters
+from .track import TRACK_OPTIONS, TrackWindow, build_track
+from .vehicle import MOTOR_OPTIONS, VehicleModel, build_vehicle
+
+ROTOR_SPEED_AT_200 = 392.0  # rad/s at 200 km/h (paper, Section 3); proportional to speed
+DEFAULT_SLEEPERS = 60       # chosen by the convergence study in docs/model.md
+DEFAULT_MODES_PER_SLEEPER = 2
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything that defines one run. Units: km/h, s, rad/s, m.
+
+    ``irregularity=None`` picks the paper's class for the speed; ``rotor_speed=None`` scales
+    392 rad/s at 200 km/h with speed; ``n_modes=None`` takes 2 rail modes per sleeper bay.
+    """
+    params: Parameters = field(default_factory=Parameters)
+    speed_kmh: float = 250.0
+    duration: float = 10.0
+    dt: float = 5e-4
+    track: str = "ballasted"
+    irregularity: str | None = None
+    seed: int = 0
+    wavelengths: tuple = (1.0, 80.0)
+    motor: str = "elastic"
+    rotor_speed: float | None = None
+    tread: str = "worn"
+    discard: float = 0.0
+    n_sleepers: int = DEFAULT_SLEEPERS
+    n_modes: int | None = None
+    recycle_track: bool = True
+    newmark_beta: float = 0.25
+    newmark_gamma: float = 0.5
+
+    def __post_init__(self):
+        _in_range("speed_kmh", self.speed_kmh, 0.0, 600.0)
+        _in_range("duration", self.duration, 0.0, 3600.0, lo_open=True)
+        _in_range("dt", self.dt, 0.0, 0.01, lo_open=True)
+        _in_range("discard", self.discard, 0.0, self.duration, hi_open=True)
+        _choice("track", self.track, TRACK_OPTIONS)
+        _choice("motor", self.motor, MOTOR_OPTIONS)
+        _choice("tread", self.tread, contact.TREADS)
+        if self.irregularity is not None:
+            _choice("irregularity", self.irregularity, irregularity.IRREGULARITY_OPTIONS)
+        if self.rotor_speed is not None:
+            _in_range("rotor_speed", self.rotor_speed, 0.0, 5000.0)
+        _in_range("newmark_beta", self.newmark_beta, 0.0, 0.5, lo_open=True)
+        _in_range("newmark_gamma", self.newmark_gamma, 0.5, 1.0)
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
+        irregularity.check_band(self.wavelengths)
+        if not isinstance(self.params, Parameters):
+            raise ParameterError("params must be an mbs.Parameters instance")
+        if self.steps < 1:
+            raise ParameterError(f"duration / dt must give at least one step, got {self.steps}")
+        if self.speed * self.dt >= self.params.ls:
+            raise ParameterError(
+                f"speed * dt = {self.speed * self.dt:.3f} m must be below the sleeper spacing "
+                f"ls = {self.params.ls} m (reduce dt)")
+        if self.track == "ballasted":
+            n_min = math.ceil(self.span / self.params.ls) + 3
+            if not isinstance(self.n_sleepers, (int, np.integer)) or not n_min <= self.n_sleepers <= 2000:
+                raise ParameterError(
+                    f"n_sleepers must be an integer in [{n_min}, 2000] (the window must hold the "
+                    f"vehicle, {self.span:.1f} m, plus margins), got {self.n_sleepers!r}")
+            if not isinstance(self.modes, (int, np.integer)) or not 1 <= self.modes <= 8000:
+                raise ParameterError(f"n_modes must be an integer in [1, 8000], got {self.n_modes!r}")
+
+    # --- resolved values ---------------------------------------------------------------
+    @property
+    def speed(self) -> float:
+        """m/s"""
+        return self.speed_kmh / 3.6
+
+    @property
+    def span(self) -> float:
+        """Distance (m) from the first to the last wheelset, 2 (Lc + Lt)."""
+        return 2 * (self.params.Lc + self.params.Lt)
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    @property
+    def spectrum(self) -> str:
+        return self.irregularity or irregularity.default_class(self.speed_kmh)
+
+    @property
+    def omega(self) -> float:
+        """Rotor speed (rad/s)."""
+        if self.rotor_speed is not None:
+            return float(self.rotor_speed)
+        return ROTOR_SPEED_AT_200 * self.speed_kmh / 200.0
+
+    @property
+    def modes(self) -> int:
+        return self.n_modes if self.n_modes is not None else DEFAULT_MODES_PER_SLEEPER * self.n_sleepers
+
+    def replace(self, **changes) -> "Scenario":
+        import dataclasses
+        return dataclasses.replace(self, **changes)
+
+    def inputs(self) -> dict:
+        """Every value actually used, for the JSON record."""
+        d = asdict(self)
+        d["params"] = self.params.as_dict()
+        d.update(irregularity=self.spectrum, rotor_speed=self.omega, n_modes=self.modes,
+                 wavelengths=list(self.wavelengths), steps=self.steps)
+        if self.track == "rigid":
+            d.update(n_sleepers=None, n_modes=None)
+        return d
+
+
+def _in_range(name, value, lo, hi, lo_open=False, hi_open=False):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if not ok:
+        rng = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+        raise ParameterError(f"{name} must be in {rng}, got {value!r}")
+
+
+def _choice(name, value, options):
+    if value not in options:
+        raise ParameterError(f"{name} must be one of {tuple(options)}, got {value!r}")
+
+
+@dataclass
+class CoupledModel:
+    """The assembled system for one scenario, as both engines consume it."""
+    scenario: Scenario
+    vehicle: VehicleModel
+    track: TrackWindow | None
+    G: float                    # contact constant, m/N^(2/3)
+    P0: float                   # static wheel load, N
+    t: np.ndarray               # (steps + 1,) s
+    zv: np.ndarray              # (steps + 1, 4) irregularity under each wheel, m
+    xi: np.ndarray              # (steps + 1, 4) wheel positions in the track window, m
+    shifts: np.ndarray          # (steps + 1,) window shifts applied up to each step
+    unbalance: float            # N, Mm e w^2
+    q_ref: np.ndarray           # vehicle static equilibrium on the smooth track (reported zero)
+    q0: np.ndarray              # initial vehicle state (static equilibrium with zv(0))
+    u0: np.ndarray              # initial track state
+    P_init: np.ndarray          # initial contact forces
+
+    @property
+    def has_contact(self) -> bool:
+        return self.vehicle.has_wheels
+
+    def vehicle_force(self, t: float | np.ndarray) -> np.ndarray:
+        """External vehicle load (gravity + unbalance) at time(s) t, shape (..., n_v)."""
+        t = np.asarray(t, dtype=float)
+        cos = np.cos(self.scenario.omega * t)[..., None]
+        return self.vehicle.f_gravity + self.unbalance * cos * self.vehicle.f_unbalance
+
+    def rail_modes(self, step: int) -> np.ndarray:
+        """(4, NM) rail mode shapes under the wheels at a step (empty on the rigid track)."""
+        if self.track is None:
+            return np.zeros((4, 0))
+        return self.track.modes_at(self.xi[step])
+
+
+def wheel_offsets(p: Parameters) -> np.ndarray:
+    """Distance (m) of each wheelset behind the leading one."""
+    return np.array([0.0, 2 * p.Lt, 2 * p.Lc, 2 * (p.Lc + p.Lt)])
+
+
+def build(scenario: Scenario) -> CoupledModel:
+    sc, p = scenario, scenario.params
+    vehicle = build_vehicle(p, sc.motor)
+    G = contact.contact_constant(p.R, sc.tread)
+    P0 = p.static_wheel_load
+    n = sc.steps
+    t = np.arange(n + 1) * sc.dt
+    s_front = sc.speed * t                      # leading wheel's track position, m
+    s_wheels = s_front[:, None] - wheel_offsets(p)[None, :]
+
+    if vehicle.has_wheels and sc.spectrum != "none":
+        prof = irregularity.sample(sc.spectrum, s_front[-1] - irregularity.PROFILE_START + 10.0,
+                                   sc.seed, sc.wavelengths)
+        zv = prof(s_wheels)
+    else:
+        zv = np.zeros_like(s_wheels)
+
+    track = None
+    xi = np.zeros_like(s_wheels)
+    shifts = np.zeros(n + 1, dtype=np.int64)
+    if sc.track == "ballasted" and vehicle.has_wheels:
+        track = build_track(p, sc.n_sleepers, sc.modes)
+        L = track.L
+        if sc.recycle_track:
+            margin = (L - sc.span - p.ls) / 2      # rear margin at a shift; front margin - ls
+            shifts = np.floor(s_front / p.ls + 1e-9).astype(np.int64)
+        else:
+            margin = (L - sc.span - s_front[-1]) / 2
+            if margin < 3.0:
+                raise ParameterError(
+                    f"with recycle_track=False the window ({L:.1f} m) must exceed the vehicle span "
+                    f"plus the distance run ({sc.span + s_front[-1]:.1f} m) by at least 6 m: "
+                    "raise n_sleepers")
+        x_front0 = p.ls * math.floor((margin + sc.span) / p.ls)
+        xi = x_front0 + s_wheels - shifts[:, None] * p.ls
+    unbalance = p.Mm * p.e * sc.omega**2
+
+    model = CoupledModel(sc, vehicle, track, G, P0, t, zv, xi, shifts, unbalance,
+                         q_ref=np.zeros(vehicle.n), q0=np.zeros(vehicle.n),
+                         u0=np.zeros(track.n if track else 0), P_init=np.zeros(4))
+    model.q_ref, _, _ = static_equilibrium(model, np.zeros(4))
+    model.q0, model.u0, model.P_init = static_equilibrium(model, zv[0])
+    return model
+
+
+def static_equilibrium(model: CoupledModel, zv: np.ndarray, tol: float = 1e-9, max_iter: int = 50):
+    """Vehicle and track state under gravity with the irregularity zv (m) under the wheels.
+
+    Newton on the whole system, started from the linearised contact at the static load.
+    Returns (q_vehicle, q_track, P).
+    """
+    veh, trk = model.vehicle, model.track
+    nv = veh.n
+    nt = trk.n if trk is not None else 0
+    K = np.zeros((nv + nt, nv + nt))
+    K[:nv, :nv] = veh.K
+    if trk is not None:
+        K[nv:, nv:] = trk.K
+    F = np.zeros(nv + nt)
+    F[:nv] = veh.f_gravity
+    if not model.has_contact:
+        x = np.linalg.solve(K, F)
+        return x[:nv], x[nv:], np.zeros(4)
+    # B[:, n]: generalised direction of contact force n; delta = -B^T x - zv
+    B = np.zeros((nv + nt, 4))
+    B[:nv] = -veh.wheel.T
+    if trk is not None:
+        B[nv:nv + trk.NM] = model.rail_modes(0).T
+    G, P0 = model.G, model.P0
+    d0 = contact.static_compression(P0, G)
+    kH = contact.linearised_stiffness(P0, G)
+    # linearised start: P ~ P0 + kH (delta - d0)
+    x = np.linalg.solve(K + kH * B @ B.T, F + B @ (P0 - kH * d0 - kH * zv))
+    for _ in range(max_iter):
+        delta = -B.T @ x - zv
+        P = np.array([contact.hertz_force(d, G) for d in delta])
+        kt = np.array([contact.hertz_stiffness(d, G) for d in delta])
+        r = K @ x - F - B @ P
+        if np.linalg.norm(r) <= tol * np.linalg.norm(F):
+            return x[:nv], x[nv:], P
+        x = x - np.linalg.solve(K + (B * kt) @ B.T, r)
+    raise ParameterError("static equilibrium not found: check the suspension stiffnesses "
+                         "(a zero stiffness leaves a body unsupported)")

@@ -1,0 +1,165 @@
+"""Physical parameters of the vehicle, motor suspension, track and contact, by the paper's symbols.
+
+Defaults: Table 1 of the reference paper (vehicle and motor) and the ballasted track of
+Zhai, Wang & Lin (2004) (per rail, per half sleeper). Every value can be overridden by its symbol::
+
+    p = Parameters().replace(Km1=2e6, Cm2=500)
+    p = Parameters.from_overrides({"Km1": "2e6"})
+
+All values are SI. Validation refuses non-finite values, non-positive masses, inertias and
+lengths, negative stiffness and damping, and unknown symbols, naming the symbol.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+from .errors import ParameterError
+
+GRAVITY = 9.81  # m/s^2
+
+# kind -> (lower bound, lower bound inclusive?) used for validation
+_KINDS = {
+    "mass": (0.0, False),
+    "inertia": (0.0, False),
+    "length": (0.0, False),
+    "stiffness": (0.0, True),
+    "damping": (0.0, True),
+    "modulus": (0.0, False),
+    "eccentricity": (0.0, True),
+}
+
+
+def _p(value: float, unit: str, kind: str, doc: str):
+    return field(default=value, metadata={"unit": unit, "kind": kind, "doc": doc})
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Model parameters. Field names are the paper's symbols; units in each field's metadata."""
+
+    # --- vehicle (Table 1) ---
+    Mc: float = _p(17000.0, "kg", "mass", "car body mass (half vehicle)")
+    Jc: float = _p(1138500.0, "kg m^2", "inertia", "car body pitch inertia (half vehicle)")
+    Mt: float = _p(1500.0, "kg", "mass", "bogie frame mass")
+    Jt: float = _p(1355.0, "kg m^2", "inertia", "bogie frame pitch inertia")
+    Mw: float = _p(700.0, "kg", "mass", "wheelset + motor rotor mass")
+    Mm: float = _p(220.0, "kg", "mass", "motor stator + shell mass")
+    Jm: float = _p(13.7, "kg m^2", "inertia", "motor stator + shell pitch inertia")
+    Kpz: float = _p(2.75e5, "N/m", "stiffness", "primary suspension stiffness, one wheel")
+    Cpz: float = _p(3.0e4, "N s/m", "damping", "primary suspension damping, one wheel")
+    Ksz: float = _p(2.0e5, "N/m", "stiffness", "secondary suspension stiffness, one bogie")
+    Csz: float = _p(4.0e4, "N s/m", "damping", "secondary suspension damping, one bogie")
+    Km1: float = _p(1.0e6, "N/m", "stiffness", "motor suspension stiffness at the frame end beam")
+    Cm1: float = _p(100.0, "N s/m", "damping", "motor suspension damping at the frame end beam")
+    Km2: float = _p(1.0e6, "N/m", "stiffness", "motor suspension stiffness at the crossbeam")
+    Cm2: float = _p(100.0, "N s/m", "damping", "motor suspension damping at the crossbeam")
+    Kmb: float = _p(1.0e4, "N/m", "stiffness", "motor bearing (stator-rotor) equivalent stiffness")
+    Lc: float = _p(9.0, "m", "length", "half distance between bogie centres")
+    Lt: float = _p(1.2, "m", "length", "half bogie wheelbase")
+    Lb: float = _p(1.8, "m", "length", "half frame length (frame centre to end beam)")
+    L1: float = _p(0.3, "m", "length", "motor centre of mass to end-beam suspension point")
+    L2: float = _p(0.5, "m", "length", "motor centre of mass to crossbeam suspension point")
+    R: float = _p(0.4575, "m", "length", "wheel radius")
+    e: float = _p(1.5e-4, "m", "eccentricity", "rotor eccentricity")
+    # --- ballasted track (Zhai, Wang & Lin 2004), per rail, per half sleeper ---
+    E: float = _p(2.059e11, "Pa", "modulus", "rail Young's modulus")
+    Iy: float = _p(3.217e-5, "m^4", "inertia", "rail second moment of area")
+    mr: float = _p(60.64, "kg/m", "mass", "rail mass per unit length")
+    ls: float = _p(0.6, "m", "length", "sleeper spacing")
+    Ms: float = _p(125.5, "kg", "mass", "half sleeper mass")
+    Mb: float = _p(531.4, "kg", "mass", "ballast block mass under one rail seat")
+    Kp: float = _p(6.5e7, "N/m", "stiffness", "rail pad stiffness")
+    Cp: float = _p(7.5e4, "N s/m", "damping", "rail pad damping")
+    Kb: float = _p(1.3775e8, "N/m", "stiffness", "ballast stiffness")
+    Cb: float = _p(5.88e4, "N s/m", "damping", "ballast damping")
+    Kw: float = _p(7.84e7, "N/m", "stiffness", "ballast shear stiffness")
+    Cw: float = _p(8.0e4, "N s/m", "damping", "ballast shear damping")
+    Kf: float = _p(7.75e7, "N/m", "stiffness", "subgrade stiffness")
+    Cf: float = _p(3.115e4, "N s/m", "damping", "subgrade damping")
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            _check(f.name, getattr(self, f.name), f.metadata)
+        # Motor geometry: both suspension points must lie on the frame, the motor inside it.
+        if self.L1 >= self.Lb:
+            raise ParameterError(
+                f"L1 = {self.L1} m must be smaller than Lb = {self.Lb} m "
+                "(the motor centre lies inside the frame)")
+        if self.L1 + self.L2 >= 2 * self.Lb:
+            raise ParameterError(
+                f"L1 + L2 = {self.L1 + self.L2} m must be smaller than 2*Lb = {2 * self.Lb} m")
+
+    # --- derived quantities -------------------------------------------------------------
+    @property
+    def motor_offset(self) -> float:
+        """Longitudinal distance (m) of a motor's centre of mass from its frame centre, Lb - L1."""
+        return self.Lb - self.L1
+
+    @property
+    def crossbeam_offset(self) -> float:
+        """Longitudinal distance (m) of the crossbeam suspension point from the frame centre."""
+        return self.Lb - self.L1 - self.L2
+
+    @property
+    def static_wheel_load(self) -> float:
+        """P0 (N): the weight carried by one wheel, the same for all four by symmetry."""
+        return GRAVITY * (self.Mc / 4 + self.Mt / 2 + self.Mw + self.Mm)
+
+    def replace(self, **overrides) -> "Parameters":
+        """A copy with some symbols changed (validated)."""
+        unknown = sorted(set(overrides) - set(self.symbols()))
+        if unknown:
+            raise ParameterError(
+                f"unknown parameter symbol(s) {unknown}; known symbols: {', '.join(self.symbols())}")
+        return dataclasses.replace(self, **{k: _to_float(k, v) for k, v in overrides.items()})
+
+    @classmethod
+    def from_overrides(cls, overrides: Mapping[str, object] | None = None) -> "Parameters":
+        return cls().replace(**dict(overrides or {}))
+
+    @classmethod
+    def symbols(cls) -> list[str]:
+        return [f.name for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def describe(cls, symbol: str) -> str:
+        for f in dataclasses.fields(cls):
+            if f.name == symbol:
+                return f"{f.name} [{f.metadata['unit']}]: {f.metadata['doc']}"
+        raise ParameterError(f"unknown parameter symbol {symbol!r}")
+
+    def as_dict(self) -> dict[str, float]:
+        return dataclasses.asdict(self)
+
+
+def _to_float(name: str, value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"parameter {name} must be a number, got {value!r}") from None
+
+
+def _check(name: str, value, meta) -> None:
+    value = _to_float(name, value)
+    if not math.isfinite(value):
+        raise ParameterError(f"parameter {name} must be finite, got {value}")
+    lower, inclusive = _KINDS[meta["kind"]]
+    ok = value >= lower if inclusive else value > lower
+    if not ok:
+        rng = "[0, inf)" if inclusive else "(0, inf)"
+        raise ParameterError(
+            f"parameter {name} ({meta['doc']}, {meta['unit']}) must be in {rng}, got {value}")
+
+
+def parse_assignments(items: list[str] | None) -> dict[str, str]:
+    """Turn ["Km1=2e6", "Cm2=300"] into {"Km1": "2e6", "Cm2": "300"} (values checked later)."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ParameterError(f"--set expects SYMBOL=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out

@@ -1,0 +1,222 @@
+"""Simulation results: time histories, metrics, PSDs, plots, JSON and time-history files.
+
+Conventions: z positive down, pitch positive nose-up. Displacements (and the stator-rotor
+clearance zm - zw) are measured from the static equilibrium on the smooth track, so their RMS is
+that of the dynamic response; accelerations are absolute. ``rail{i}_deflection`` is the total rail
+deflection under wheel i, measured from the unloaded rail (static part included).
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal
+
+from .errors import ParameterError
+from .vehicle import COORDS, IDX
+
+_BODY = {"c": "carbody", "t": "frame", "w": "wheelset", "m": "motor"}
+_KIND = {"disp": "x", "vel": "v", "acc": "a"}
+
+
+def coordinate_signal_name(coord: str) -> str:
+    """'zm1' -> 'motor1_z', 'bt2' -> 'frame2_pitch', 'zc' -> 'carbody_z'."""
+    dof = "z" if coord[0] == "z" else "pitch"
+    return f"{_BODY[coord[1]]}{coord[2:]}_{dof}"
+
+
+@dataclass
+class Result:
+    """Time histories of one run (vehicle in the 18 full coordinates) and how they were made."""
+    inputs: dict
+    engine: str
+    t: np.ndarray           # (n,) s
+    x: np.ndarray           # (n, 18) m or rad, from the static equilibrium
+    v: np.ndarray           # (n, 18) m/s or rad/s
+    a: np.ndarray           # (n, 18) m/s^2 or rad/s^2
+    P: np.ndarray | None    # (n, 4) wheel-rail forces, N (None without wheels)
+    zr: np.ndarray | None   # (n, 4) rail deflection under the wheels, m
+    zv: np.ndarray | None   # (n, 4) irregularity under the wheels, m
+    static_wheel_load: float | None
+    discard: float = 0.0
+    wall_time_s: float = math.nan
+    _signals: dict = field(default_factory=dict, repr=False)
+
+    # --- signals -------------------------------------------------------------------------
+    def signal_names(self) -> list[str]:
+        names = []
+        for c in COORDS:
+            base = coordinate_signal_name(c)
+            names += [f"{base}_{k}" for k in _KIND]
+        names += [f"motor{i}_clearance" for i in range(1, 5)]
+        if self.P is not None:
+            names += [f"wheel{i}_force" for i in range(1, 5)]
+            names += [f"rail{i}_deflection" for i in range(1, 5)]
+            names += [f"irregularity{i}" for i in range(1, 5)]
+        return names
+
+    def signal(self, name: str) -> np.ndarray:
+        """A time history by name, e.g. 'motor1_z_acc', 'carbody_pitch_acc', 'wheel1_force'."""
+        if not self._signals:
+            self._signals = self._all_signals()
+        try:
+            return self._signals[name]
+        except KeyError:
+            raise ParameterError(f"unknown signal {name!r}; known: {', '.join(self.signal_names())}") from None
+
+    def _all_signals(self) -> dict:
+        out = {}
+        arrays = {"x": self.x, "v": self.v, "a": self.a}
+        for c in COORDS:
+            base = coordinate_signal_name(c)
+            for k, arr in _KIND.items():
+                out[f"{base}_{k}"] = arrays[arr][:, IDX[c]]
+        for i in range(1, 5):
+            out[f"motor{i}_clearance"] = self.x[:, IDX[f"zm{i}"]] - self.x[:, IDX[f"zw{i}"]]
+        if self.P is not None:
+            for i in range(4):
+                out[f"wheel{i + 1}_force"] = self.P[:, i]
+                out[f"rail{i + 1}_deflection"] = self.zr[:, i]
+                out[f"irregularity{i + 1}"] = self.zv[:, i]
+        return out
+
+    @property
+    def window(self) -> np.ndarray:
+        """Boolean mask of the samples used for statistics (t >= discard)."""
+        return self.t >= self.discard - 1e-12
+
+    # --- statistics ----------------------------------------------------------------------
+    def rms(self, name: str) -> float:
+        s = self.signal(name)[self.window]
+        return float(np.sqrt(np.mean(s**2)))
+
+    def max_abs(self, name: str) -> float:
+        return float(np.max(np.abs(self.signal(name)[self.window])))
+
+    def metrics(self) -> dict:
+        m = {}
+        for i in range(1, 5):
+            m[f"motor{i}_z_acc_rms"] = self.rms(f"motor{i}_z_acc")
+            m[f"motor{i}_z_acc_max"] = self.max_abs(f"motor{i}_z_acc")
+            m[f"motor{i}_pitch_acc_rms"] = self.rms(f"motor{i}_pitch_acc")
+            m[f"motor{i}_pitch_acc_max"] = self.max_abs(f"motor{i}_pitch_acc")
+            m[f"motor{i}_clearance_rms"] = self.rms(f"motor{i}_clearance")
+        m["carbody_z_acc_rms"] = self.rms("carbody_z_acc")
+        m["carbody_z_acc_max"] = self.max_abs("carbody_z_acc")
+        m["carbody_pitch_acc_rms"] = self.rms("carbody_pitch_acc")
+        for j in (1, 2):
+            m[f"frame{j}_z_acc_rms"] = self.rms(f"frame{j}_z_acc")
+            m[f"frame{j}_pitch_acc_rms"] = self.rms(f"frame{j}_pitch_acc")
+        w = self.window
+        for i in range(1, 5):
+            force = None if self.P is None else self.P[w, i - 1]
+            m[f"wheel{i}_force_max"] = None if force is None else float(force.max())
+            m[f"wheel{i}_force_min"] = None if force is None else float(force.min())
+        m["static_wheel_load"] = self.static_wheel_load
+        m["contact_loss_steps"] = 0 if self.P is None else int(np.sum(np.any(self.P[w] <= 0.0, axis=1)))
+        return m
+
+    def psd(self, name: str, nperseg: int | None = None):
+        """One-sided PSD (Welch, Hann window) of a signal over the statistics window.
+
+        Returns (f in Hz, PSD in unit^2/Hz). Default segment: 2 s or the whole window.
+        """
+        s = self.signal(name)[self.window]
+        fs = 1.0 / (self.t[1] - self.t[0])
+        if nperseg is None:
+            nperseg = min(len(s), int(round(2.0 * fs)))
+        return scipy.signal.welch(s, fs=fs, nperseg=nperseg)
+
+    # --- output --------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {"engine": self.engine, "inputs": self.inputs, "metrics": self.metrics(),
+                "wall_time_s": self.wall_time_s}
+
+    def to_json(self, path) -> None:
+        with open(path, "w") as f:
+            json.dump(self.to_dict(), f, indent=2, default=_json_default)
+
+    def save(self, path) -> None:
+        """Time histories to .npz (arrays by signal name) or .csv (one column per signal)."""
+        path = str(path)
+        names = self.signal_names()
+        if path.endswith(".npz"):
+            np.savez_compressed(path, t=self.t, **{n: self.signal(n) for n in names})
+        elif path.endswith(".csv"):
+            data = np.column_stack([self.t] + [self.signal(n) for n in names])
+            np.savetxt(path, data, delimiter=",", header=",".join(["t_s"] + names), comments="",
+                       fmt="%.9e")
+        else:
+            raise ParameterError(f"output file must end in .npz or .csv, got {path!r}")
+
+    def plot(self, path, motor: int = 1) -> None:
+        """Time histories and PSDs of motor ``motor`` and the car body, as a PNG."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        rows = [(f"motor{motor}_z_acc", "m/s²"), (f"motor{motor}_pitch_acc", "rad/s²"),
+                (f"motor{motor}_clearance", "m"), ("carbody_z_acc", "m/s²")]
+        fig, axes = plt.subplots(len(rows), 2, figsize=(12, 2.6 * len(rows)), constrained_layout=True)
+        w = self.window
+        for (name, unit), (ax_t, ax_f) in zip(rows, axes):
+            ax_t.plot(self.t[w], self.signal(name)[w], lw=0.5)
+            ax_t.set_ylabel(f"{name}\n[{unit}]")
+            ax_t.set_xlabel("t [s]")
+            ax_t.grid(alpha=0.3)
+            f, S = self.psd(name)
+            ax_f.semilogy(f[1:], S[1:], lw=0.8)
+            ax_f.set_ylabel(f"PSD [{unit}²/Hz]")
+            ax_f.set_xlabel("f [Hz]")
+            ax_f.set_xlim(0, min(f[-1], 400.0))
+            ax_f.grid(alpha=0.3, which="both")
+            ax_t.set_title(f"RMS {self.rms(name):.4g} {unit}, max |·| {self.max_abs(name):.4g} {unit}",
+                           fontsize=9)
+        sc = self.inputs
+        fig.suptitle(f"{self.engine}: {sc['speed_kmh']} km/h, {sc['track']} track, "
+                     f"{sc['irregularity']}, motor {sc['motor']}")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    def summary(self) -> str:
+        """A readable table of the main metrics."""
+        m = self.metrics()
+        lines = [f"engine {self.engine}: {self.inputs['speed_kmh']} km/h, {self.inputs['duration']} s, "
+                 f"dt {self.inputs['dt']} s, {self.inputs['track']} track, {self.inputs['irregularity']}, "
+                 f"motor {self.inputs['motor']}, wall {self.wall_time_s:.2f} s",
+                 f"{'quantity':<34}{'RMS':>14}{'max |.|':>14}"]
+
+        def row(label, rms, mx, unit):
+            fmt = lambda v: f"{v:14.4g}" if v is not None else f"{'-':>14}"
+            lines.append(f"{label + ' [' + unit + ']':<34}{fmt(rms)}{fmt(mx)}")
+
+        for i in range(1, 5):
+            row(f"motor{i} vertical acc", m[f"motor{i}_z_acc_rms"], m[f"motor{i}_z_acc_max"], "m/s2")
+            row(f"motor{i} pitch acc", m[f"motor{i}_pitch_acc_rms"], m[f"motor{i}_pitch_acc_max"], "rad/s2")
+            row(f"motor{i} clearance zm-zw", m[f"motor{i}_clearance_rms"], None, "m")
+        row("car body vertical acc", m["carbody_z_acc_rms"], m["carbody_z_acc_max"], "m/s2")
+        row("car body pitch acc", m["carbody_pitch_acc_rms"], None, "rad/s2")
+        for j in (1, 2):
+            row(f"frame{j} vertical acc", m[f"frame{j}_z_acc_rms"], None, "m/s2")
+        if self.P is not None:
+            lines.append(f"{'wheel-rail force [kN]':<34}{'min':>14}{'max':>14}")
+            for i in range(1, 5):
+                lines.append(f"{'  wheel ' + str(i):<34}{m[f'wheel{i}_force_min'] / 1e3:14.2f}"
+                             f"{m[f'wheel{i}_force_max'] / 1e3:14.2f}")
+            lines.append(f"static wheel load P0 = {m['static_wheel_load'] / 1e3:.2f} kN, "
+                         f"steps with contact loss: {m['contact_loss_steps']}")
+        return "\n".join(lines)
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, tuple):
+        return list(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")

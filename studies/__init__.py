@@ -1,0 +1,1 @@
+"""Study scripts: convergence, reproduction of the paper, sweeps."""
