@@ -41,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--discard", type=float, default=0.0, metavar="S",
                      help="leading seconds left out of the statistics")
     sim.add_argument("--sleepers", type=int, default=None, help="sleepers in the track window")
-    sim.add_argument("--modes", type=int, default=None, help="rail modes (default 2 per sleeper)")
+    sim.add_argument("--modes", type=int, default=None, help="rail modes (default 3 per sleeper)")
     sim.add_argument("--beta", type=float, default=0.25, help="Newmark beta")
     sim.add_argument("--gamma", type=float, default=0.5, help="Newmark gamma")
     _add_set(sim)

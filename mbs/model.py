@@ -25,7 +25,7 @@ from .vehicle import MOTOR_OPTIONS, VehicleModel, build_vehicle
 
 ROTOR_SPEED_AT_200 = 392.0  # rad/s at 200 km/h (paper, Section 3); proportional to speed
 DEFAULT_SLEEPERS = 60       # chosen by the convergence study in docs/model.md
-DEFAULT_MODES_PER_SLEEPER = 2
+DEFAULT_MODES_PER_SLEEPER = 3
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class Scenario:
     """Everything that defines one run. Units: km/h, s, rad/s, m.
 
     ``irregularity=None`` picks the paper's class for the speed; ``rotor_speed=None`` scales
-    392 rad/s at 200 km/h with speed; ``n_modes=None`` takes 2 rail modes per sleeper bay.
+    392 rad/s at 200 km/h with speed; ``n_modes=None`` takes 3 rail modes per sleeper bay.
     """
     params: Parameters = field(default_factory=Parameters)
     speed_kmh: float = 250.0

@@ -1,0 +1,76 @@
+"""The command line and the Python API produce the documented outputs."""
+import json
+
+import numpy as np
+import pytest
+
+from mbs import Parameters, Result, Scenario, simulate
+from mbs.cli import main
+
+METRIC_KEYS = (
+    [f"motor{i}_{k}" for i in range(1, 5) for k in
+     ("z_acc_rms", "z_acc_max", "pitch_acc_rms", "pitch_acc_max", "clearance_rms")]
+    + ["carbody_z_acc_rms", "carbody_z_acc_max", "carbody_pitch_acc_rms"]
+    + [f"frame{j}_{k}" for j in (1, 2) for k in ("z_acc_rms", "pitch_acc_rms")]
+    + [f"wheel{i}_force_{k}" for i in range(1, 5) for k in ("max", "min")]
+    + ["static_wheel_load", "contact_loss_steps"]
+)
+
+
+def test_simulate_cli_outputs(tmp_path, capsys):
+    js, csv, npz, png = (tmp_path / n for n in ("r.json", "r.csv", "r.npz", "r.png"))
+    assert main(["simulate", "--duration", "0.2", "--speed", "300", "--set", "Km1=2e6",
+                 "--set", "Cm2=500", "--json", str(js), "--output", str(csv), "--plot", str(png),
+                 "--seed", "5", "--discard", "0.05", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "motor1 vertical acc" in out and "wheel-rail force" in out
+    d = json.loads(js.read_text())
+    assert set(METRIC_KEYS) <= set(d["metrics"])
+    assert d["inputs"]["params"]["Km1"] == 2e6 and d["inputs"]["params"]["Cm2"] == 500
+    assert d["inputs"]["irregularity"] == "german-low" and d["inputs"]["rotor_speed"] == pytest.approx(588.0)
+    assert d["inputs"]["discard"] == 0.05 and d["wall_time_s"] > 0
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header[0] == "t_s" and "motor1_z_acc" in header and "wheel4_force" in header
+    assert png.stat().st_size > 10_000
+    assert main(["simulate", "--duration", "0.1", "--output", str(npz), "--quiet",
+                 "--track", "rigid", "--motor", "lumped", "--rotor-speed", "300",
+                 "--eccentricity", "2e-4"]) == 0
+    data = np.load(npz)
+    assert data["t"].shape == data["motor1_z_acc"].shape == (201,)
+
+
+def test_modes_cli(tmp_path):
+    js = tmp_path / "m.json"
+    assert main(["modes", "--json", str(js), "--set", "Km1=2e6"]) == 0
+    d = json.loads(js.read_text())
+    f = d["frequencies_hz"]
+    assert f == sorted(f) and len(f) == len(d["modes"])
+    assert all("damping_ratio" in m and "label" in m for m in d["modes"])
+    assert any(m["label"].startswith("motor") for m in d["modes"])
+
+
+def test_modes_match_single_dof_estimates():
+    """Isolated motor bounce: sqrt((Km1 + Km2 + Kmb) / Mm) up to the pitch coupling."""
+    from mbs.modes import eigen_analysis
+    p = Parameters().replace(L1=0.4, L2=0.4)  # symmetric supports decouple bounce and pitch
+    modes = eigen_analysis(p, "isolated")
+    bounce = [m for m in modes if "bounce" in m["label"]]
+    pitch = [m for m in modes if "pitch" in m["label"]]
+    f_b = np.sqrt((p.Km1 + p.Km2 + p.Kmb) / p.Mm) / (2 * np.pi)
+    f_p = np.sqrt((p.Km1 + p.Km2) * 0.4**2 / p.Jm) / (2 * np.pi)
+    assert len(bounce) == 4 and len(pitch) == 4
+    assert all(m["frequency_hz"] == pytest.approx(f_b, rel=1e-9) for m in bounce)
+    assert all(m["frequency_hz"] == pytest.approx(f_p, rel=1e-9) for m in pitch)
+
+
+def test_python_api_result():
+    res = simulate(Scenario(duration=0.1, motor="lumped"), progress=False)
+    assert isinstance(res, Result)
+    m = res.metrics()
+    assert set(METRIC_KEYS) <= set(m)
+    f, S = res.psd("motor1_z_acc")
+    assert f.shape == S.shape and np.all(S >= 0)
+    # lumped motor moves with its frame
+    d = res.inputs["params"]["Lb"] - res.inputs["params"]["L1"]
+    assert np.allclose(res.signal("motor1_z_acc"),
+                       res.signal("frame1_z_acc") - d * res.signal("frame1_pitch_acc"))
