@@ -49,3 +49,21 @@ def static_compression(P0: float, G: float) -> float:
 def linearised_stiffness(P0: float, G: float) -> float:
     """Tangent contact stiffness (N/m) at the static load P0: 1.5 P0^(1/3) / G."""
     return hertz_stiffness(static_compression(P0, G), G)
+
+
+@numba.njit(cache=True)
+def hertz_forces(delta: np.ndarray, G: float) -> np.ndarray:
+    """Elementwise hertz_force over an array of compressions."""
+    out = np.empty_like(delta)
+    for i in range(delta.size):
+        out[i] = hertz_force(delta[i], G)
+    return out
+
+
+@numba.njit(cache=True)
+def hertz_stiffnesses(delta: np.ndarray, G: float) -> np.ndarray:
+    """Elementwise hertz_stiffness over an array of compressions."""
+    out = np.empty_like(delta)
+    for i in range(delta.size):
+        out[i] = hertz_stiffness(delta[i], G)
+    return out

@@ -263,8 +263,8 @@ def static_equilibrium(model: CoupledModel, zv: np.ndarray, tol: float = 1e-9, m
     x = np.linalg.solve(K + kH * B @ B.T, F + B @ (P0 - kH * d0 - kH * zv))
     for _ in range(max_iter):
         delta = -B.T @ x - zv
-        P = np.array([contact.hertz_force(d, G) for d in delta])
-        kt = np.array([contact.hertz_stiffness(d, G) for d in delta])
+        P = contact.hertz_forces(delta, G)
+        kt = contact.hertz_stiffnesses(delta, G)
         r = K @ x - F - B @ P
         if np.linalg.norm(r) <= tol * np.linalg.norm(F):
             return x[:nv], x[nv:], P

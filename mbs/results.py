@@ -15,16 +15,15 @@ import numpy as np
 import scipy.signal
 
 from .errors import ParameterError
-from .vehicle import COORDS, IDX
+from .vehicle import COORDS, IDX, body_of
 
-_BODY = {"c": "carbody", "t": "frame", "w": "wheelset", "m": "motor"}
 _KIND = {"disp": "x", "vel": "v", "acc": "a"}
 
 
 def coordinate_signal_name(coord: str) -> str:
     """'zm1' -> 'motor1_z', 'bt2' -> 'frame2_pitch', 'zc' -> 'carbody_z'."""
     dof = "z" if coord[0] == "z" else "pitch"
-    return f"{_BODY[coord[1]]}{coord[2:]}_{dof}"
+    return f"{body_of(coord)}_{dof}"
 
 
 @dataclass

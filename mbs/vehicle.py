@@ -111,6 +111,15 @@ def motor_positions(p: Parameters) -> list[float]:
 
 
 @dataclass(frozen=True)
+class ReducedConnector:
+    """A connector active in a motor option: elongation w . q over the independent coordinates."""
+    name: str
+    k: float
+    c: float
+    w: np.ndarray
+
+
+@dataclass(frozen=True)
 class VehicleModel:
     """Vehicle matrices in the independent coordinates q of one motor option (x_full = T q)."""
     option: str
@@ -123,33 +132,29 @@ class VehicleModel:
     f_unbalance: np.ndarray     # (n,) unit-amplitude unbalance load shape: times Mm e w^2 cos(w t)
     wheel: np.ndarray           # (4, n) rows give z_w of each wheelset; zero rows when absent
     has_wheels: bool
+    connectors: tuple           # ReducedConnector, the springs K and C are made of
+    nodes: tuple                # (body name, indices into q): the bodies that remain
 
     @property
     def n(self) -> int:
         return self.T.shape[1]
 
 
-def full_matrices(p: Parameters, include_bearing: bool = True):
-    """M, C, K (18x18) of the elastic vehicle, gravity and unbalance load shapes."""
+def full_matrices(p: Parameters):
+    """M (18x18) of the elastic vehicle, gravity and unbalance load shapes."""
     n = len(COORDS)
     M = np.zeros((n, n))
     for body in bodies(p):
         M[body.z, body.z] = body.mass
         if body.beta is not None:
             M[body.beta, body.beta] = body.inertia
-    K = np.zeros((n, n))
-    C = np.zeros((n, n))
-    for con in connectors(p):
-        if con.name.endswith("_Kmb") and not include_bearing:
-            continue
-        stamp(K, C, range(n), con.w, con.k, con.c)
     f_g = np.zeros(n)
     for body in bodies(p):
         f_g[body.z] = GRAVITY * body.mass
     f_u = np.zeros(n)
     for i in range(1, 5):
         f_u[IDX[f"zm{i}"]] = 1.0
-    return M, C, K, f_g, f_u
+    return M, f_g, f_u
 
 
 def reduction(p: Parameters, option: str) -> tuple[np.ndarray, tuple]:
@@ -178,13 +183,33 @@ def reduction(p: Parameters, option: str) -> tuple[np.ndarray, tuple]:
 
 def build_vehicle(p: Parameters, option: str = "elastic") -> VehicleModel:
     T, names = reduction(p, option)
-    M, C, K, f_g, f_u = full_matrices(p, include_bearing=(option != "lumped"))
+    M, f_g, f_u = full_matrices(p)
+    n = T.shape[1]
+    active = []
+    for con in connectors(p):
+        if option == "lumped" and con.name.endswith("_Kmb"):
+            continue  # the stator-rotor coupling is what the lumped option leaves out
+        w = T.T @ con.w
+        if np.any(np.abs(w) > 1e-12):  # a spring inside a rigid attachment does not deform
+            active.append(ReducedConnector(con.name, con.k, con.c, w))
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    for con in active:
+        stamp(K, C, range(n), con.w, con.k, con.c)
     wheel_full = np.zeros((4, len(COORDS)))
     for i in range(4):
         wheel_full[i, IDX[f"zw{i + 1}"]] = 1.0
+    groups: dict[str, list[int]] = {}
+    for i, name in enumerate(names):
+        groups.setdefault(body_of(name), []).append(i)
     return VehicleModel(
-        option=option, T=T, names=names,
-        M=T.T @ M @ T, C=T.T @ C @ T, K=T.T @ K @ T,
+        option=option, T=T, names=names, M=T.T @ M @ T, C=C, K=K,
         f_gravity=T.T @ f_g, f_unbalance=T.T @ f_u,
         wheel=wheel_full @ T, has_wheels=(option != "isolated"),
+        connectors=tuple(active), nodes=tuple((b, tuple(ix)) for b, ix in groups.items()),
     )
+
+
+def body_of(coord: str) -> str:
+    """'zt1' -> 'frame1', 'bc' -> 'carbody'."""
+    return {"c": "carbody", "t": "frame", "w": "wheelset", "m": "motor"}[coord[1]] + coord[2:]

@@ -4,7 +4,7 @@ import pytest
 
 from mbs import Parameters, Scenario, build, simulate
 from mbs.track import build_track, _shift_matrix
-from mbs.vehicle import COORDS, IDX, build_vehicle, full_matrices
+from mbs.vehicle import COORDS, IDX, build_vehicle
 
 
 @pytest.mark.parametrize("motor", ["elastic", "lumped", "isolated"])
@@ -26,7 +26,7 @@ def test_track_matrices_symmetric_positive_definite():
 def test_elastic_stiffness_matches_paper_motor_equation():
     """Row zm1 of K is Eq. (11) of the paper (its stiffness terms) with the index slip of Eq. (15) fixed."""
     p = Parameters()
-    _, _, K, _, _ = full_matrices(p)
+    K = build_vehicle(p, "elastic").K
     row = K[IDX["zm1"]]
     d = p.Lb - p.L1 - p.L2
     expect = np.zeros(len(COORDS))
