@@ -13,10 +13,11 @@ from .model import Scenario, build
 from .results import Result
 
 ENGINES = ("newmark", "exudyn")
+DEFAULT_ENGINE = "newmark"
 PROGRESS_MIN_STEPS = 5000  # shorter runs show no progress bar by default
 
 
-def simulate(scenario: Scenario | None = None, engine: str = "newmark",
+def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,
              progress: bool | None = None) -> Result:
     """Simulate ``scenario`` (default: Scenario()) with ``engine``; raises SolverError on failure."""
     scenario = scenario or Scenario()

@@ -1,0 +1,226 @@
+"""MotorSuspension-v0: choose the traction-motor suspension so that motor 1 shakes less.
+
+One episode is one design evaluation: ``step(action)`` runs one full vehicle-track simulation
+with the suspension parameters the action encodes and returns ``terminated=True``.
+
+Action space
+    ``Box(-1, 1, (k,), float32)``, one entry per action parameter (default k = 4:
+    Km1, Km2 in [1e5, 1e8] N/m and Cm1, Cm2 in [10, 1e5] N s/m), mapped log-uniformly:
+    value = lo * (hi / lo) ** ((a + 1) / 2). Which parameters are actions and their bounds are
+    kwargs (``actions=("Km1",)``, ``bounds={"Km1": (2e5, 5e7)}``); the others keep Table 1
+    values (or ``params`` overrides). Actions outside the box are clipped and ``info["clipped"]``
+    says so; NaN or inf raises ``ValueError``.
+
+Observation space
+    ``Box(0, [600/350, 2, 5], (3,), float32)``: the operating conditions, constant over the
+    env's life: [speed / 350 km/h, spectrum class (0 German low, 1 German high, 2 none),
+    rotor speed / 1000 rad/s].
+
+Reward
+    ``-(w1 s1 + w2 s2 + w3 s3)`` with, as in the paper's Section 5, s1, s2, s3 the RMS of motor 1
+    vertical acceleration, pitch acceleration and stator-rotor clearance zm1 - zw1, each divided by
+    its value for the Table 1 design under the same conditions and irregularity realisation.
+    The Table 1 design therefore scores -(w1 + w2 + w3); weights are the ``weights`` kwarg.
+
+Episode end
+    After one step: ``terminated=True``. A failed simulation gives ``truncated=True`` (not
+    terminated), the finite ``failure_penalty`` as reward and the reason in ``info["error"]``.
+
+Reset
+    ``reset(seed=...)`` seeds the env and draws the irregularity realisation from it.
+    ``common_random_numbers=True`` keeps the first realisation for every later episode, so that
+    designs are compared on the same track; ``options={"irregularity_seed": k}`` sets it directly.
+
+Vector envs
+    Episodes are one step long, so use ``gymnasium.vector.AsyncVectorEnv(...,
+    autoreset_mode=gymnasium.vector.AutoresetMode.SAME_STEP)``: each sub-env is reset inside the
+    same ``step`` call and the returned observation is already the next episode's, with the
+    finished episode's info under ``info["final_info"]``.
+
+Other kwargs: ``speed_kmh``, ``irregularity``, ``motor``, ``track``, ``engine``, ``dt``,
+``duration``, ``discard``, ``rotor_speed``, ``seed_offset``; see ``DesignConditions``.
+``evaluate(params, ...)`` beside the env gives the same objective to optimisers that do not
+speak Gymnasium.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mbs import Parameters, ParameterError, Scenario, SolverError, simulate
+from mbs.irregularity import IRREGULARITY_OPTIONS
+from mbs.simulation import DEFAULT_ENGINE
+
+ACTION_PARAMS = ("Km1", "Km2", "Cm1", "Cm2")
+DEFAULT_BOUNDS = {"Km1": (1e5, 1e8), "Km2": (1e5, 1e8), "Cm1": (10.0, 1e5), "Cm2": (10.0, 1e5)}
+SIGMA_METRICS = ("motor1_z_acc_rms", "motor1_pitch_acc_rms", "motor1_clearance_rms")
+SPECTRUM_INDEX = {"german-low": 0, "german-high": 1, "none": 2}
+SPEED_SCALE, ROTOR_SCALE = 350.0, 1000.0
+
+
+@dataclass(frozen=True)
+class DesignConditions:
+    """Everything but the design: the operating conditions of one evaluation."""
+    speed_kmh: float = 250.0
+    irregularity: str | None = None
+    motor: str = "elastic"
+    track: str = "ballasted"
+    engine: str = DEFAULT_ENGINE
+    dt: float = 5e-4
+    duration: float = 5.0
+    discard: float = 0.5
+    rotor_speed: float | None = None
+    params: tuple = ()                  # base parameter overrides, (("Kpz", 3e5), ...)
+    newmark_beta: float = 0.25
+
+    def scenario(self, design: dict, seed: int) -> Scenario:
+        p = Parameters().replace(**dict(self.params)).replace(**design)
+        return Scenario(params=p, speed_kmh=self.speed_kmh, irregularity=self.irregularity,
+                        motor=self.motor, track=self.track, dt=self.dt, duration=self.duration,
+                        discard=self.discard, rotor_speed=self.rotor_speed, seed=int(seed),
+                        newmark_beta=self.newmark_beta)
+
+
+@dataclass
+class Evaluation:
+    """The objective of one design: sigmas (normalised RMS), objective = w . sigma, all metrics."""
+    design: dict
+    sigmas: tuple
+    objective: float
+    metrics: dict
+    baseline: dict
+    seed: int
+    inputs: dict = field(default_factory=dict)
+
+
+_BASELINES: dict = {}
+
+
+def baseline_metrics(conditions: DesignConditions, seed: int) -> dict:
+    """Metrics of the Table 1 design (cached per conditions and realisation)."""
+    key = (conditions, int(seed))
+    if key not in _BASELINES:
+        _BASELINES[key] = simulate(conditions.scenario({}, seed), engine=conditions.engine,
+                                   progress=False).metrics()
+    return _BASELINES[key]
+
+
+def sigmas_of(metrics: dict, baseline: dict) -> tuple:
+    return tuple(metrics[k] / baseline[k] for k in SIGMA_METRICS)
+
+
+def evaluate(design: dict, seed: int = 0, weights=(1.0, 1.0, 1.0),
+             conditions: DesignConditions | None = None, **condition_kwargs) -> Evaluation:
+    """Objective w1 s1 + w2 s2 + w3 s3 (lower is better) of a design {"Km1": ..., ...}.
+
+    Raises ParameterError for an invalid design and SolverError if the simulation fails.
+    """
+    cond = conditions or DesignConditions(**condition_kwargs)
+    base = baseline_metrics(cond, seed)
+    sc = cond.scenario(design, seed)
+    res = simulate(sc, engine=cond.engine, progress=False)
+    m = res.metrics()
+    sig = sigmas_of(m, base)
+    return Evaluation(dict(design), sig, float(np.dot(weights, sig)), m, base, int(seed), sc.inputs())
+
+
+class MotorSuspensionEnv(gym.Env):
+    __doc__ = __doc__
+    metadata = {"render_modes": []}
+
+    def __init__(self, actions=ACTION_PARAMS, bounds: dict | None = None, weights=(1.0, 1.0, 1.0),
+                 common_random_numbers: bool = False, failure_penalty: float = -100.0,
+                 params: dict | None = None, **condition_kwargs):
+        super().__init__()
+        self.actions = tuple(actions)
+        unknown = [a for a in self.actions if a not in Parameters.symbols()]
+        if not self.actions or unknown:
+            raise ParameterError(f"actions must be parameter symbols, got {list(actions)!r}")
+        merged = {**DEFAULT_BOUNDS, **(bounds or {})}
+        missing = [a for a in self.actions if a not in merged]
+        if missing:
+            raise ParameterError(f"bounds needed for action parameter(s) {missing}, e.g. bounds={{'{missing[0]}': (lo, hi)}}")
+        self.bounds = {}
+        for a in self.actions:
+            try:
+                lo, hi = (float(v) for v in merged[a])
+            except (TypeError, ValueError):
+                raise ParameterError(f"bounds for {a} must be (lo, hi), got {merged[a]!r}") from None
+            if not (0 < lo < hi and math.isfinite(hi)):
+                raise ParameterError(f"bounds for {a} must satisfy 0 < lo < hi < inf, got ({lo}, {hi})")
+            self.bounds[a] = (lo, hi)
+        self.weights = tuple(float(w) for w in weights)
+        if len(self.weights) != 3 or not all(math.isfinite(w) and w >= 0 for w in self.weights):
+            raise ParameterError(f"weights must be three finite non-negative numbers, got {weights!r}")
+        if not math.isfinite(failure_penalty):
+            raise ParameterError("failure_penalty must be finite")
+        self.failure_penalty = float(failure_penalty)
+        self.common_random_numbers = bool(common_random_numbers)
+        self.conditions = DesignConditions(params=tuple(sorted((params or {}).items())), **condition_kwargs)
+        sc = self.conditions.scenario({}, 0)  # validates the conditions now, not at the first step
+        self.action_space = spaces.Box(-1.0, 1.0, (len(self.actions),), dtype=np.float32)
+        self.observation_space = spaces.Box(
+            np.zeros(3, dtype=np.float32),
+            np.array([600.0 / SPEED_SCALE, 2.0, 5000.0 / ROTOR_SCALE], dtype=np.float32),
+            dtype=np.float32)
+        self._obs = np.array([sc.speed_kmh / SPEED_SCALE, SPECTRUM_INDEX[sc.spectrum],
+                              sc.omega / ROTOR_SCALE], dtype=np.float32)
+        self._irregularity_seed = None
+
+    # --- mapping ---------------------------------------------------------------------------
+    def design_of(self, action) -> tuple[dict, bool]:
+        """Physical parameters for an action (log-uniform map) and whether it was clipped."""
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (len(self.actions),):
+            raise ValueError(f"action must have shape ({len(self.actions)},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action contains NaN or inf: {a.tolist()}")
+        clipped = bool(np.any(a < -1.0) or np.any(a > 1.0))
+        a = np.clip(a, -1.0, 1.0)
+        design = {}
+        for name, x in zip(self.actions, a):
+            lo, hi = self.bounds[name]
+            design[name] = float(lo * (hi / lo) ** ((x + 1.0) / 2.0))
+        return design, clipped
+
+    def action_of(self, design: dict) -> np.ndarray:
+        """Inverse map: the action that encodes a design (values outside the bounds exceed +-1)."""
+        out = []
+        for name in self.actions:
+            lo, hi = self.bounds[name]
+            out.append(2.0 * math.log(design[name] / lo) / math.log(hi / lo) - 1.0)
+        return np.array(out, dtype=np.float32)
+
+    # --- Gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "irregularity_seed" in options:
+            self._irregularity_seed = int(options["irregularity_seed"])
+        elif not (self.common_random_numbers and self._irregularity_seed is not None):
+            self._irregularity_seed = int(self.np_random.integers(0, 2**31 - 1))
+        return self._obs.copy(), {"irregularity_seed": self._irregularity_seed}
+
+    def step(self, action):
+        if self._irregularity_seed is None:
+            raise RuntimeError("call reset() before step()")
+        design, clipped = self.design_of(action)
+        info = {"design": design, "clipped": clipped, "irregularity_seed": self._irregularity_seed}
+        try:
+            ev = evaluate(design, self._irregularity_seed, self.weights, self.conditions)
+        except (SolverError, ParameterError, FloatingPointError, np.linalg.LinAlgError) as exc:
+            info["error"] = f"{type(exc).__name__}: {exc}"
+            return self._obs.copy(), self.failure_penalty, False, True, info
+        info.update(sigmas=ev.sigmas, objective=ev.objective, metrics=ev.metrics,
+                    baseline=dict(ev.baseline), params={**dict(self.conditions.params), **design})
+        return self._obs.copy(), -ev.objective, True, False, info
+
+
+def register() -> None:
+    if "MotorSuspension-v0" not in gym.registry:
+        gym.register(id="MotorSuspension-v0", entry_point="envs.motor_suspension:MotorSuspensionEnv")

@@ -1,0 +1,149 @@
+"""MotorSuspension-v0: API conformance, the reward formula, determinism, vector envs, bad input."""
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import envs
+from envs.motor_suspension import DesignConditions, MotorSuspensionEnv, evaluate
+from mbs import Parameters, Scenario, simulate
+
+FAST = dict(duration=0.3, discard=0.05)
+
+
+def make(**kw):
+    return gym.make("MotorSuspension-v0", **{**FAST, **kw})
+
+
+def test_check_env_passes():
+    env = make()
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.action_space.shape == (4,) and env.observation_space.shape == (3,)
+
+
+def test_reward_is_formula_of_direct_simulations():
+    env = make(weights=(1.0, 0.5, 2.0), speed_kmh=200.0)
+    obs, info = env.reset(seed=11)
+    seed = info["irregularity_seed"]
+    action = np.array([0.3, -0.2, 0.5, -0.7], dtype=np.float32)
+    _, reward, terminated, truncated, info = env.step(action)
+    assert terminated and not truncated
+    design = info["design"]
+    assert design["Km1"] == pytest.approx(1e5 * 1e3 ** (1.3 / 2), rel=1e-6)
+    assert design["Cm2"] == pytest.approx(10 * 1e4 ** (0.3 / 2), rel=1e-6)
+    base = Scenario(speed_kmh=200.0, seed=seed, **FAST)
+    m_ref = simulate(base, progress=False).metrics()
+    m = simulate(base.replace(params=Parameters().replace(**design)), progress=False).metrics()
+    s = [m[k] / m_ref[k] for k in ("motor1_z_acc_rms", "motor1_pitch_acc_rms", "motor1_clearance_rms")]
+    assert reward == pytest.approx(-(1.0 * s[0] + 0.5 * s[1] + 2.0 * s[2]), rel=1e-12)
+    assert info["metrics"]["motor1_z_acc_rms"] == pytest.approx(m["motor1_z_acc_rms"], rel=1e-12)
+    assert obs[0] == pytest.approx(200 / 350) and obs[1] == 1.0  # high interference below 250 km/h
+
+
+def test_table1_design_scores_minus_sum_of_weights():
+    env = make(weights=(1.0, 2.0, 3.0))
+    env.reset(seed=0)
+    table1 = env.unwrapped.action_of({"Km1": 1e6, "Km2": 1e6, "Cm1": 100.0, "Cm2": 100.0})
+    _, reward, *_ = env.step(table1)
+    # float32 actions carry the design to ~1e-7 relative, the sigmas follow to ~1e-6
+    assert reward == pytest.approx(-6.0, rel=1e-5)
+
+
+def test_determinism_and_common_random_numbers():
+    a = np.array([0.1, 0.2, -0.3, 0.4], dtype=np.float32)
+    r = []
+    for _ in range(2):
+        env = make()
+        env.reset(seed=5)
+        r.append(env.step(a)[1])
+    assert r[0] == r[1]
+    env = make()
+    seeds = {env.reset()[1]["irregularity_seed"] for _ in range(3)}
+    assert len(seeds) == 3  # a new realisation each episode
+    env = make(common_random_numbers=True)
+    seeds = {env.reset(seed=s)[1]["irregularity_seed"] for s in (1, 2, 3)}
+    assert len(seeds) == 1
+    assert env.reset(options={"irregularity_seed": 42})[1]["irregularity_seed"] == 42
+
+
+def test_subset_of_actions_and_bounds():
+    env = make(actions=("Km1",), bounds={"Km1": (2e5, 5e7)})
+    assert env.action_space.shape == (1,)
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(np.array([1.0], dtype=np.float32))
+    assert info["design"] == {"Km1": pytest.approx(5e7)}
+    assert info["params"]["Km1"] == pytest.approx(5e7)
+
+
+def test_async_vector_env_same_step():
+    venv = gym.vector.AsyncVectorEnv([lambda: make() for _ in range(2)],
+                                     autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+    try:
+        obs, _ = venv.reset(seed=[1, 2])
+        actions = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, -0.5, 0.2, 0.1]], dtype=np.float32)
+        obs, rew, term, trunc, info = venv.step(actions)
+        assert term.all() and not trunc.any() and np.all(np.isfinite(rew))
+        assert obs.shape == (2, 3)
+        single = make()
+        single.reset(seed=2)
+        assert rew[1] == pytest.approx(single.step(actions[1])[1], rel=1e-12)
+        obs, rew2, term, _, _ = venv.step(actions)  # already reset inside the previous step
+        assert term.all()
+    finally:
+        venv.close()
+
+
+def test_nan_action_refused_and_out_of_box_clipped():
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([np.nan, 0, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([0, np.inf, 0, 0], dtype=np.float32))
+    _, r1, _, _, info = env.step(np.array([3.0, 0, 0, 0], dtype=np.float32))
+    _, r2, _, _, info2 = env.step(np.array([1.0, 0, 0, 0], dtype=np.float32))
+    assert info["clipped"] and not info2["clipped"] and r1 == r2
+
+
+def test_failed_simulation_truncates_with_penalty():
+    env = make(newmark_beta=0.02, failure_penalty=-50.0)  # explicit-like scheme: unstable rail modes
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(4, dtype=np.float32))
+    assert truncated and not terminated and reward == -50.0
+    assert "SolverError" in info["error"] and "simulated time reached" in info["error"]
+
+
+@pytest.mark.parametrize("kw,fragment", [
+    (dict(actions=("Kxx",)), "actions"), (dict(actions=("Kpz",)), "bounds needed"),
+    (dict(bounds={"Km1": (1e6, 1e5)}), "Km1"), (dict(weights=(1, 2)), "weights"),
+    (dict(speed_kmh=-3), "speed_kmh"), (dict(motor="hub"), "motor"),
+])
+def test_bad_env_kwargs(kw, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        MotorSuspensionEnv(**{**FAST, **kw})
+
+
+def test_evaluate_matches_env():
+    env = make()
+    env.reset(options={"irregularity_seed": 9})
+    action = env.unwrapped.action_of({"Km1": 2e6, "Km2": 5e5, "Cm1": 300.0, "Cm2": 50.0})
+    _, reward, *_, info = env.step(action)
+    ev = evaluate(info["design"], seed=9, **FAST)
+    assert reward == -ev.objective
+    assert ev.sigmas[0] == pytest.approx(ev.metrics["motor1_z_acc_rms"] / ev.baseline["motor1_z_acc_rms"])
+
+
+_prop_env = MotorSuspensionEnv(duration=0.1, discard=0.0)
+_prop_env.reset(seed=0)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.floats(min_value=-5, max_value=5, allow_nan=False), min_size=4, max_size=4))
+def test_random_actions_never_crash(action):
+    _, reward, terminated, truncated, info = _prop_env.step(np.array(action, dtype=np.float32))
+    assert math.isfinite(reward) and (terminated or truncated)
+    assert _prop_env.observation_space.contains(_prop_env._obs)
