@@ -1,0 +1,178 @@
+"""Parameter sweeps: cases run in parallel (local processes or Dask), stored as they finish, resumable.
+
+A case is a plain dict of inputs: scenario fields (speed_kmh, duration, dt, seed, motor, track,
+irregularity, discard, rotor_speed, ...), ``params`` (symbol overrides) and ``engine``. Its key is
+a hash of those inputs, so the same case is never run twice: each finished case is appended to a
+JSON-lines store (one record per line, flushed at once) and skipped when the sweep runs again,
+which is how a killed sweep resumes without losing or redoing anything.
+
+    python -m studies.sweep --param Km1 --values 1e5 1e6 1e7 --store out/sweep.jsonl [--dask local]
+
+Executors: local processes (``workers``, default all cores), ``dask="local"`` for an embedded
+LocalCluster, or ``dask="tcp://host:8786"`` (or the address in $MBS_DASK_SCHEDULER or the
+``scheduler`` key of ``~/.config/mbs/dask.json``) for a Dask distributed cluster.
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+SCENARIO_FIELDS = ("speed_kmh", "duration", "dt", "track", "irregularity", "seed", "wavelengths",
+                   "motor", "rotor_speed", "tread", "discard", "n_sleepers", "n_modes",
+                   "newmark_beta", "newmark_gamma")
+
+
+def case_key(case: dict) -> str:
+    return hashlib.sha1(json.dumps(case, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def run_case(case: dict) -> dict:
+    """Simulate one case; returns its record (inputs, metrics, wall time) or the error."""
+    from mbs import Parameters, Scenario, simulate
+    kw = {k: case[k] for k in SCENARIO_FIELDS if k in case}
+    if "wavelengths" in kw:
+        kw["wavelengths"] = tuple(kw["wavelengths"])
+    rec = {"key": case_key(case), "case": case}
+    try:
+        sc = Scenario(params=Parameters().replace(**case.get("params", {})), **kw)
+        res = simulate(sc, engine=case.get("engine", "newmark"), progress=False)
+        rec.update(metrics=res.metrics(), wall_time_s=res.wall_time_s)
+    except Exception as exc:  # a failed case is a result too; the sweep goes on
+        rec["error"] = f"{type(exc).__name__}: {exc}"
+    return rec
+
+
+def load_store(path) -> dict:
+    """Records already finished, by key (a torn last line from a kill is ignored)."""
+    out = {}
+    p = Path(path)
+    if p.exists():
+        for line in p.read_text().splitlines():
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            out[rec["key"]] = rec
+    return out
+
+
+def _end_torn_line(path) -> None:
+    """A kill during a write can leave a partial last line; end it so new records start clean."""
+    p = Path(path)
+    if p.exists() and p.stat().st_size:
+        with open(p, "rb+") as f:
+            f.seek(-1, os.SEEK_END)
+            if f.read(1) != b"\n":
+                f.write(b"\n")
+
+
+def _append(path, rec) -> None:
+    with open(path, "a") as f:
+        f.write(json.dumps(rec) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def dask_address(dask: str | None) -> str | None:
+    """The scheduler to use: the argument, else $MBS_DASK_SCHEDULER, else ~/.config/mbs/dask.json."""
+    if dask:
+        return dask
+    if os.environ.get("MBS_DASK_SCHEDULER"):
+        return os.environ["MBS_DASK_SCHEDULER"]
+    cfg = Path.home() / ".config" / "mbs" / "dask.json"
+    if cfg.exists():
+        return json.loads(cfg.read_text()).get("scheduler")
+    return None
+
+
+def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | None = None,
+              progress: bool = True, desc: str = "sweep") -> list[dict]:
+    """Run the cases not yet in ``store``; return the records of all cases, in case order."""
+    Path(store).parent.mkdir(parents=True, exist_ok=True)
+    _end_torn_line(store)
+    done = load_store(store)
+    todo, seen = [], set(done)
+    for c in cases:
+        k = case_key(c)
+        if k not in seen:
+            todo.append(c)
+            seen.add(k)
+    bar = tqdm(total=len(cases), initial=len(cases) - len(todo), desc=desc, file=sys.stderr,
+               disable=not progress)
+    address = dask_address(dask)
+    try:
+        if todo and address:
+            _run_dask(todo, store, done, bar, address, workers)
+        elif todo and (workers or os.cpu_count() or 1) > 1 and len(todo) > 1:
+            with cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+                for fut in cf.as_completed([pool.submit(run_case, c) for c in todo]):
+                    rec = fut.result()
+                    _append(store, rec)
+                    done[rec["key"]] = rec
+                    bar.update()
+        else:
+            for c in todo:
+                rec = run_case(c)
+                _append(store, rec)
+                done[rec["key"]] = rec
+                bar.update()
+    finally:
+        bar.close()
+    return [done[case_key(c)] for c in cases]
+
+
+def _run_dask(todo, store, done, bar, address, workers):
+    from dask.distributed import Client, LocalCluster, as_completed
+    cluster = None
+    if address == "local":
+        cluster = LocalCluster(n_workers=workers or os.cpu_count(), threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        futures = [client.submit(run_case, c, pure=False) for c in todo]
+        for fut in as_completed(futures):
+            rec = fut.result()
+            _append(store, rec)
+            done[rec["key"]] = rec
+            bar.update()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def one_at_a_time(base: dict, param: str, values) -> list[dict]:
+    """Cases varying one parameter, the others at the base values."""
+    return [{**base, "params": {**base.get("params", {}), param: float(v)}} for v in values]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description="Run a one-parameter sweep and store the records.")
+    ap.add_argument("--param", required=True)
+    ap.add_argument("--values", type=float, nargs="+", required=True)
+    ap.add_argument("--store", required=True)
+    ap.add_argument("--speed", type=float, default=250.0)
+    ap.add_argument("--duration", type=float, default=5.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--engine", default="newmark")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--dask", default=None, help="'local' or a scheduler address")
+    args = ap.parse_args(argv)
+    base = {"speed_kmh": args.speed, "duration": args.duration, "seed": args.seed, "engine": args.engine}
+    recs = run_sweep(one_at_a_time(base, args.param, args.values), args.store, args.workers, args.dask)
+    for r in recs:
+        m = r.get("metrics") or {}
+        print(r["case"]["params"][args.param], m.get("motor1_z_acc_rms"), r.get("error", ""))
+
+
+if __name__ == "__main__":
+    main()

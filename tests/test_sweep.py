@@ -1,0 +1,50 @@
+"""Sweeps run on a Dask LocalCluster and resume after being killed without redoing cases."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from studies.sweep import case_key, load_store, one_at_a_time, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_sweep_on_local_dask_cluster(tmp_path):
+    base = {"speed_kmh": 250.0, "duration": 0.2, "track": "rigid", "seed": 1}
+    cases = one_at_a_time(base, "Km1", [5e5, 2e6, 8e6])
+    recs = run_sweep(cases, tmp_path / "s.jsonl", workers=2, dask="local", progress=False)
+    assert [r["case"]["params"]["Km1"] for r in recs] == [5e5, 2e6, 8e6]
+    assert all("metrics" in r for r in recs)
+    assert len(set(r["metrics"]["motor1_z_acc_rms"] for r in recs)) == 3
+    # the same cases again: nothing runs, same records
+    again = run_sweep(cases, tmp_path / "s.jsonl", workers=2, dask="local", progress=False)
+    assert again == recs
+    assert len((tmp_path / "s.jsonl").read_text().splitlines()) == 3
+
+
+def test_killed_sweep_resumes_without_redoing(tmp_path):
+    store = tmp_path / "kill.jsonl"
+    values = [2e5 * 1.6**i for i in range(8)]
+    cmd = [sys.executable, "-m", "studies.sweep", "--param", "Km1", "--values", *map(str, values),
+           "--store", str(store), "--duration", "1.5", "--workers", "1"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 240
+    while time.time() < deadline and len(load_store(store)) < 2:
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = load_store(store)
+    assert 2 <= len(before) < len(values), "the sweep should have been killed part-way"
+    base = {"speed_kmh": 250.0, "duration": 1.5, "seed": 0, "engine": "newmark"}
+    cases = one_at_a_time(base, "Km1", values)
+    assert set(before) <= {case_key(c) for c in cases}
+    recs = run_sweep(cases, store, workers=1, progress=False)
+    lines = [json.loads(l) for l in store.read_text().splitlines() if l.strip().endswith("}")]
+    keys = [l["key"] for l in lines]
+    assert len(keys) == len(set(keys)) == len(values)  # each case stored once: none redone
+    for k, rec in before.items():                      # finished cases kept as they were
+        assert next(r for r in recs if r["key"] == k) == rec
