@@ -1,0 +1,254 @@
+"""Design search: optimisation agents against MotorSuspension-v0.
+
+    python -m studies.design_search --agents cma random --budget 60 --out out/design_search
+    python -m studies.design_search --agents ppo --budget 400      # needs stable-baselines3
+
+Every agent sees the same irregularity realisation (common random numbers) and spends
+``--budget`` simulations. Each design is scored by the env's reward (minus the weighted sum of
+normalised RMS, Table 1 = -(w1 + w2 + w3)). Besides the agents, a one-at-a-time sweep of each
+action parameter (``--sweep-points`` per parameter, the others at Table 1) gives the best point
+of the parameter sweep for comparison. Writes results.json, summary.md and convergence.png.
+With ``--workers > 1`` batches of designs run in an AsyncVectorEnv (SAME_STEP autoreset).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+from tqdm import tqdm
+
+from envs.motor_suspension import MotorSuspensionEnv
+
+TABLE1 = {"Km1": 1e6, "Km2": 1e6, "Cm1": 100.0, "Cm2": 100.0}
+
+
+class Objective:
+    """Evaluates batches of actions on one irregularity realisation; keeps the history."""
+
+    def __init__(self, env_kwargs: dict, seed: int, workers: int = 1):
+        self.env_kwargs, self.seed = env_kwargs, seed
+        self.env = MotorSuspensionEnv(**env_kwargs)
+        self.env.reset(options={"irregularity_seed": seed})
+        self.venv = None
+        if workers > 1:
+            import gymnasium as gym
+            self.venv = gym.vector.AsyncVectorEnv(
+                [lambda: MotorSuspensionEnv(**env_kwargs) for _ in range(workers)],
+                autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+            self.venv.reset(options={"irregularity_seed": seed})
+        self.history: list[dict] = []
+
+    def __call__(self, actions) -> list[float]:
+        """Objective values (lower is better) of a batch of actions."""
+        actions = np.atleast_2d(np.asarray(actions, dtype=np.float32))
+        out = []
+        if self.venv is None:
+            for a in actions:
+                _, reward, _, _, info = self.env.step(a)
+                out.append(self._record(a, reward, info))
+        else:
+            n = self.venv.num_envs
+            for i in range(0, len(actions), n):
+                chunk = actions[i:i + n]
+                pad = np.vstack([chunk, np.zeros((n - len(chunk), chunk.shape[1]), np.float32)])
+                _, rewards, _, _, infos = self.venv.step(pad)
+                finals = infos.get("final_info", infos)
+                for j, a in enumerate(chunk):
+                    info = _unbatch(finals, j)
+                    out.append(self._record(a, float(rewards[j]), info))
+        return out
+
+    def _record(self, action, reward, info) -> float:
+        self.history.append({"action": [float(x) for x in action], "design": info.get("design"),
+                             "objective": -float(reward), "sigmas": info.get("sigmas"),
+                             "error": info.get("error")})
+        return -float(reward)
+
+    def close(self):
+        if self.venv is not None:
+            self.venv.close()
+
+
+def _unbatch(infos: dict, j: int) -> dict:
+    """Sub-env j's info from a vector env's batched (possibly nested) info dict."""
+    out = {}
+    for k, v in infos.items():
+        if k.startswith("_"):
+            continue
+        out[k] = _unbatch(v, j) if isinstance(v, dict) else v[j]
+    return out
+
+
+def run_cma(obj: Objective, budget: int, seed: int, bar) -> None:
+    import cma
+    x0 = obj.env.action_of({k: TABLE1[k] for k in obj.env.actions})
+    es = cma.CMAEvolutionStrategy(x0.astype(float), 0.4,
+                                  {"bounds": [-1, 1], "seed": seed + 1, "verbose": -9,
+                                   "popsize": max(4, min(8, budget // 4))})
+    used = 0
+    while used < budget:
+        X = es.ask()[: budget - used]
+        f = obj(X)
+        used += len(f)
+        bar.update(len(f))
+        if len(f) == es.popsize:
+            es.tell(X, f)
+
+
+def run_random(obj: Objective, budget: int, seed: int, bar) -> None:
+    rng = np.random.default_rng(seed)
+    k = obj.env.action_space.shape[0]
+    batch = max(1, obj.venv.num_envs if obj.venv else 1)
+    used = 0
+    while used < budget:
+        n = min(batch, budget - used)
+        obj(rng.uniform(-1, 1, size=(n, k)))
+        used += n
+        bar.update(n)
+
+
+def run_sb3(obj: Objective, budget: int, seed: int, bar, algo: str) -> None:
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        raise SystemExit("the ppo/sac agents need stable-baselines3: pip install '.[rl]'") from None
+    import gymnasium as gym
+
+    class Logged(gym.Wrapper):
+        def step(self, action):
+            out = self.env.step(action)
+            obj._record(np.asarray(action), out[1], out[4])
+            bar.update(1)
+            return out
+
+        def reset(self, **kw):
+            return self.env.reset(options={"irregularity_seed": obj.seed})
+
+    env = Logged(MotorSuspensionEnv(**obj.env_kwargs))
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    kw = {"n_steps": max(8, min(64, budget // 4)), "batch_size": 8} if algo == "ppo" else \
+        {"learning_starts": max(4, budget // 10), "batch_size": 16}
+    model = cls("MlpPolicy", env, seed=seed, verbose=0, **kw)
+    model.learn(total_timesteps=budget)
+
+
+def sweep_best(obj: Objective, points: int) -> dict:
+    """Best design of a one-at-a-time log sweep of each action parameter (others at Table 1)."""
+    env = obj.env
+    base = env.action_of({k: TABLE1[k] for k in env.actions})
+    actions = []
+    for i in range(len(env.actions)):
+        for v in np.linspace(-1, 1, points):
+            a = base.copy()
+            a[i] = v
+            actions.append(a)
+    n0 = len(obj.history)
+    obj(actions)
+    hist = obj.history[n0:]
+    del obj.history[n0:]
+    best = min(hist, key=lambda h: h["objective"])
+    return {"design": best["design"], "objective": best["objective"], "sigmas": best["sigmas"],
+            "points": len(hist)}
+
+
+def search(agents, budget: int, env_kwargs: dict, seed: int = 0, workers: int = 1,
+           sweep_points: int = 7, progress: bool = True) -> dict:
+    results = {"env": env_kwargs, "seed": seed, "budget": budget, "agents": {}}
+    obj = Objective(env_kwargs, seed, workers)
+    try:
+        table1 = obj([obj.env.action_of({k: TABLE1[k] for k in obj.env.actions})])[0]
+        obj.history.clear()
+        results["table1"] = {"design": TABLE1, "objective": table1}
+        if sweep_points:
+            results["sweep_best"] = sweep_best(obj, sweep_points)
+        for agent in agents:
+            obj.history = []
+            with tqdm(total=budget, desc=agent, file=sys.stderr, disable=not progress) as bar:
+                if agent == "cma":
+                    run_cma(obj, budget, seed, bar)
+                elif agent == "random":
+                    run_random(obj, budget, seed, bar)
+                elif agent in ("ppo", "sac"):
+                    run_sb3(obj, budget, seed, bar, agent)
+                else:
+                    raise SystemExit(f"unknown agent {agent!r}: cma, random, ppo, sac")
+            ok = [h for h in obj.history if h["error"] is None]
+            best = min(ok, key=lambda h: h["objective"])
+            results["agents"][agent] = {
+                "best_design": best["design"], "best_objective": best["objective"],
+                "best_sigmas": best["sigmas"], "evaluations": len(obj.history),
+                "failed": len(obj.history) - len(ok),
+                "curve": np.minimum.accumulate([h["objective"] if h["error"] is None else np.inf
+                                                for h in obj.history]).tolist(),
+                "history": obj.history}
+    finally:
+        obj.close()
+    return results
+
+
+def write_outputs(results: dict, out: str) -> None:
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "results.json"), "w") as f:
+        json.dump(results, f, indent=1, default=float)
+    lines = ["| design | objective | sigma1 | sigma2 | sigma3 | Km1 | Km2 | Cm1 | Cm2 |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def row(label, obj_, sig, d):
+        sig = sig or (1.0, 1.0, 1.0)
+        vals = [f"{d.get(k, TABLE1[k]):.4g}" for k in ("Km1", "Km2", "Cm1", "Cm2")]
+        lines.append(f"| {label} | {obj_:.4f} | " + " | ".join(f"{s:.3f}" for s in sig) + " | " +
+                     " | ".join(vals) + " |")
+
+    row("Table 1", results["table1"]["objective"], None, TABLE1)
+    if "sweep_best" in results:
+        sb = results["sweep_best"]
+        row(f"best of one-at-a-time sweep ({sb['points']} points)", sb["objective"], sb["sigmas"], sb["design"])
+    for name, r in results["agents"].items():
+        row(f"{name} ({r['evaluations']} evaluations)", r["best_objective"], r["best_sigmas"], r["best_design"])
+    with open(os.path.join(out, "summary.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    for name, r in results["agents"].items():
+        ax.plot(np.arange(1, len(r["curve"]) + 1), r["curve"], label=name)
+    ax.axhline(results["table1"]["objective"], color="k", ls="--", label="Table 1")
+    if "sweep_best" in results:
+        ax.axhline(results["sweep_best"]["objective"], color="gray", ls=":", label="best sweep point")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best objective  w·σ  (lower is better)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.savefig(os.path.join(out, "convergence.png"), dpi=110)
+    plt.close(fig)
+    print("\n".join(lines))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--agents", nargs="+", default=["cma", "random"])
+    ap.add_argument("--budget", type=int, default=60)
+    ap.add_argument("--out", default="out/design_search")
+    ap.add_argument("--speed", type=float, default=250.0)
+    ap.add_argument("--duration", type=float, default=3.0)
+    ap.add_argument("--discard", type=float, default=0.5)
+    ap.add_argument("--engine", default=None)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--sweep-points", type=int, default=7)
+    ap.add_argument("--actions", nargs="+", default=["Km1", "Km2", "Cm1", "Cm2"])
+    args = ap.parse_args(argv)
+    env_kwargs = {"speed_kmh": args.speed, "duration": args.duration, "discard": args.discard,
+                  "actions": tuple(args.actions)}
+    if args.engine:
+        env_kwargs["engine"] = args.engine
+    res = search(args.agents, args.budget, env_kwargs, args.seed, args.workers, args.sweep_points)
+    write_outputs(res, args.out)
+
+
+if __name__ == "__main__":
+    main()
