@@ -85,3 +85,11 @@ def test_isolated_motor_has_no_wheel_outputs():
     m = res.metrics()
     assert m["wheel1_force_max"] is None and m["static_wheel_load"] is None
     assert m["carbody_z_acc_rms"] == 0.0 and m["motor1_z_acc_rms"] > 1.0
+
+
+def test_solver_failure_names_time_reached():
+    """beta = 0.02 makes Newmark conditionally stable: the stiff rail modes blow up."""
+    from mbs import SolverError
+    with pytest.raises(SolverError, match=r"simulated time reached: \d+\.\d+ s") as err:
+        simulate(Scenario(duration=0.5, newmark_beta=0.02), progress=False)
+    assert 0.0 <= err.value.time_reached < 0.5
