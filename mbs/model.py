@@ -176,6 +176,12 @@ class CoupledModel:
         cos = np.cos(self.scenario.omega * t)[..., None]
         return self.vehicle.f_gravity + self.unbalance * cos * self.vehicle.f_unbalance
 
+    def initial_vehicle_acceleration(self) -> np.ndarray:
+        """Vehicle accelerations at t = 0 from the equations of motion (the state starts at rest)."""
+        veh = self.vehicle
+        f = self.vehicle_force(0.0) - veh.wheel.T @ self.P_init - veh.K @ self.q0
+        return np.linalg.solve(veh.M, f)
+
     def rail_modes(self, step: int) -> np.ndarray:
         """(4, NM) rail mode shapes under the wheels at a step (empty on the rigid track)."""
         if self.track is None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .assembly import stamp
@@ -56,13 +57,17 @@ class TrackWindow:
     def ballast(self) -> slice:
         return slice(self.NM + self.N, self.NM + 2 * self.N)
 
+    @property
+    def mode_scale(self) -> float:
+        """sqrt(2 / (mr L)), the amplitude of the mass-normalised modes."""
+        return float(np.sqrt(2.0 / (self.mr * self.L)))
+
     def modes_at(self, x) -> np.ndarray:
-        """Mode shapes (..., NM) at window positions x (m); zero outside the window."""
-        x = np.asarray(x, dtype=float)
-        k = np.arange(1, self.NM + 1)
-        inside = (x >= 0.0) & (x <= self.L)
-        z = np.sqrt(2.0 / (self.mr * self.L)) * np.sin(np.pi * np.multiply.outer(x, k) / self.L)
-        return z * inside[..., None]
+        """Mode shapes (len(x), NM) at window positions x (m); zero outside the window."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        Z = np.empty((x.size, self.NM))
+        rail_modes(x, self.L, self.mode_scale, Z)
+        return Z
 
     def rail_deflection(self, q: np.ndarray, x) -> np.ndarray:
         """Rail deflection (m) at window positions x for modal coordinates q."""
@@ -77,6 +82,24 @@ class TrackWindow:
             out[sl.start: sl.stop - 1] = block[1:]
             out[sl.stop - 1] = 0.0
         return out
+
+
+@numba.njit(cache=True)
+def rail_modes(xi, L, scale, Z):
+    """Z[w, k] = scale sin((k + 1) pi xi[w] / L) by the Chebyshev recurrence; zero outside [0, L].
+
+    Compiled, because both engines evaluate it under every wheel at every step.
+    """
+    for w in range(xi.shape[0]):
+        if xi[w] < 0.0 or xi[w] > L:
+            Z[w, :] = 0.0
+            continue
+        th = np.pi * xi[w] / L
+        c2 = 2.0 * np.cos(th)
+        s_prev, s = 0.0, np.sin(th)
+        for k in range(Z.shape[1]):
+            Z[w, k] = scale * s
+            s, s_prev = c2 * s - s_prev, s
 
 
 def build_track(p: Parameters, n_sleepers: int, n_modes: int) -> TrackWindow:

@@ -226,6 +226,7 @@ def _fig7(recs, cases, P, out) -> dict:
 
 def _map(recs, cases, P, out) -> dict:
     import matplotlib
+    import matplotlib.colors
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     grid = np.geomspace(1e5, 1e8, P["map_points"])
@@ -242,7 +243,8 @@ def _map(recs, cases, P, out) -> dict:
                 S[j, i] = metrics_of(recs, c)["motor1_z_acc_rms"] / base["motor1_z_acc_rms"]
         j, i = np.unravel_index(np.argmin(S), S.shape)
         optimum[v] = (float(grid[i]), float(grid[j]), float(S[j, i]))
-        pc = ax.pcolormesh(grid, grid, S, shading="nearest", cmap="viridis")
+        pc = ax.pcolormesh(grid, grid, S, shading="nearest", cmap="viridis",
+                           norm=matplotlib.colors.LogNorm(vmin=S.min(), vmax=S.max()))
         ax.contour(grid, grid, S, levels=[1.0], colors="w", linewidths=0.8)
         ax.plot(grid[i], grid[j], "r*", ms=12, label=f"optimum σ1 = {S[j, i]:.2f}")
         ax.plot(1e6, 1e6, "wo", ms=5, label="Table 1")

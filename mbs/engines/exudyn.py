@@ -1,30 +1,100 @@
 """Exudyn engine: the same coupled model built as an Exudyn multibody system.
 
+Model (Exudyn items):
+
 * Each remaining vehicle body is a ``NodeGenericODE2`` (bounce, or bounce + pitch) with an
   ``ObjectGenericODE2`` holding its mass matrix and weight.
 * Each suspension element (secondary, primary, Km1/Cm1, Km2/Cm2, bearing Kmb) is a massless
   ``ObjectGenericODE2`` connector over the one or two bodies it joins, with stiffness k w w^T and
   damping c w w^T from the connector's elongation weights (small-angle kinematics, exactly linear).
-* The track window (modal rail, sleepers, ballast) is one ``ObjectGenericODE2`` substructure with
-  its mass, stiffness and damping matrices.
-* One interaction object over [track, wheelsets, unbalanced bodies] carries a Python force user
-  function for the Hertz contact at the moving wheel positions and the rotor unbalance, with an
-  analytic Jacobian. The mode shapes under the wheels, the irregularity and the unbalance phase
-  are cached once per step in a pre-step function, which also moves the track window (state
-  map on q, q_t, q_tt; exact with the Newmark option, see docs/exudyn-notes.md).
-* Solved by Exudyn's implicit integrator, Newmark option (the scenario's beta and gamma), fixed
-  step, modified Newton.
+* The track window (modal rail, sleepers, ballast) is three nodes (rail modes, sleepers, ballast
+  blocks) and two ``ObjectGenericODE2`` whose mass, stiffness and damping matrices add up to the
+  window's: [rail, sleepers] (the dense pad-coupled block) and [sleepers, ballast].
+* One interaction object over [rail modes, wheelsets, unbalanced bodies] carries a Python force
+  user function for the Hertz contact at the moving wheel positions and the rotor unbalance. The
+  mode shapes under the wheels, the irregularity and the unbalance phase are cached once per step
+  in a pre-step function, which also moves the track window (state map on q, q_t, q_tt; exact with
+  the Newmark option, see docs/exudyn-notes.md).
+
+Solver: Exudyn's implicit second-order integrator (``MainSolverImplicitSecondOrder``), Newmark
+option with the scenario's beta and gamma, fixed step, sparse linear solver. Exudyn evaluates
+every residual, runs the Newton loop and its convergence test, factorises its iteration matrix
+and solves with it. Ours is the Newton update (``SetUserFunctionComputeNewtonUpdate``), so that
+the moving contact never forces a refactorisation (docs/exudyn.md):
+
+    Exudyn's Newton unknown is a displacement increment d; its iteration matrix is
+    J = M + gamma h C + beta h^2 K_tangent with the residual scaled by beta h^2. The contact's
+    part of K_tangent is A^T diag(k_t) A (A = d delta / d q: +1 on the wheel bounce, -Phi(x_w) on
+    the rail modes), rank 4 and moving with the wheels. The interaction object's Jacobian user
+    function returns zero, so Exudyn factorises only the constant J0 = M + gamma h C + beta h^2 K,
+    once. Its increment y = J0^-1 r is corrected exactly (Woodbury) to the full-Newton increment
+    with the current contact tangents,
+
+        d = y - X (I + D H)^-1 D A y,   X = J0^-1 A^T,  H = A X,  D = beta h^2 diag(k_t),
+
+    X and H once per step (the wheels move), k_t at every iteration. The state update is
+    Exudyn's own Newmark formula (q -= d, q_t -= gamma/(beta h) d, q_tt -= d/(beta h^2); predictor
+    q += h q_t + h^2 (1/2 - beta) q_tt, q_t += h (1 - gamma) q_tt, q_tt = 0).
 """
 from __future__ import annotations
 
 import contextlib
 
+import numba
 import numpy as np
+import scipy.linalg
 
-from ..contact import hertz_forces, hertz_stiffnesses
+from ..contact import hertz_force, hertz_forces, hertz_stiffness
 from ..errors import SolverError
 from ..model import CoupledModel
 from ..progress import progress_bar
+from ..track import rail_modes
+
+PROGRESS_EVERY = 500   # steps between progress-bar updates
+TIMER = False          # Exudyn's internal timers (solver.timer), for profiling
+
+
+# --- compiled kernels (called from the user functions) -------------------------------------------
+@numba.njit(cache=True)
+def _compressions(x, wheel, rail, zv, Z):
+    """delta_w = x[wheel_w] - zv_w - sum_k Z[w, k] x[rail_k]."""
+    d = np.empty(wheel.shape[0])
+    for w in range(wheel.shape[0]):
+        acc = x[wheel[w]] - zv[w]
+        for k in range(rail.shape[0]):
+            acc -= Z[w, k] * x[rail[k]]
+        d[w] = acc
+    return d
+
+
+@numba.njit(cache=True)
+def _interaction_force(q, wheel, rail, zv, Z, G, cos_wt, f_unb):
+    """Generalised force of the interaction object: unbalance, Hertz contact on wheels and rail."""
+    f = cos_wt * f_unb
+    d = _compressions(q, wheel, rail, zv, Z)
+    for w in range(wheel.shape[0]):
+        P = hertz_force(d[w], G)
+        f[wheel[w]] -= P
+        for k in range(rail.shape[0]):
+            f[rail[k]] += Z[w, k] * P
+    return f
+
+
+@numba.njit(cache=True)
+def _contact_correction(y, q, X, H, Z, wheel, rail, zv, G, scale):
+    """Woodbury: y - X (I + D H)^-1 D A y with D = scale diag(k_t(delta(q))), A y = y_w - Z y_r."""
+    n = wheel.shape[0]
+    d = _compressions(q, wheel, rail, zv, Z)
+    Ay = _compressions(y, wheel, rail, np.zeros(n), Z)
+    S = np.eye(n)
+    rhs = np.empty(n)
+    for i in range(n):
+        Di = scale * hertz_stiffness(d[i], G)
+        rhs[i] = Di * Ay[i]
+        for j in range(n):
+            S[i, j] += Di * H[i, j]
+    c = np.linalg.solve(S, rhs)
+    return y - X @ c
 
 
 @contextlib.contextmanager
@@ -46,206 +116,321 @@ def _settings(exu, sc):
     ti.startTime = 0.0
     ti.verboseMode = 0
     ti.adaptiveStep = False
+    ti.automaticStepSize = False
     ga = ti.generalizedAlpha
     ga.useNewmark = True
     ga.newmarkBeta = sc.newmark_beta
     ga.newmarkGamma = sc.newmark_gamma
     ga.computeInitialAccelerations = True
-    ti.newton.useModifiedNewton = True
-    ti.newton.relativeTolerance = 1e-10
+    ti.newton.useModifiedNewton = True       # keep the (constant) iteration matrix
+    ti.newton.relativeTolerance = 1e-8
     ti.newton.absoluteTolerance = 1e-10
     ti.newton.maxIterations = 30
-    s.linearSolver.solverType = exu.LinearSolverType.EXUdense
+    s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     s.solution.file.write = False
     s.solution.sensors.active = False
     s.show.statistics = False
-    s.show.computationTime = False
+    s.show.computationTime = TIMER
     s.staticSolver.verboseMode = 0
     return s
 
 
+def _sparse(exu, A):
+    """Sparse MatrixContainer (zeros dropped): diagonal mass matrices add no dense block."""
+    import scipy.sparse
+    mc = exu.MatrixContainer()
+    S = scipy.sparse.coo_matrix(A)
+    mc.SetWithSparseMatrix(np.column_stack([S.row, S.col, S.data]) if S.nnz else [],
+                           A.shape[0], A.shape[1])
+    return mc
+
+
+class _Build:
+    """The Exudyn system for one coupled model, with the index maps the solver hooks need."""
+
+    def __init__(self, model: CoupledModel):
+        import exudyn as exu
+        from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2
+
+        self.exu = exu
+        self.model = model
+        sc, veh, trk = model.scenario, model.vehicle, model.track
+        self.SC = exu.SystemContainer()
+        mbs = self.mbs = self.SC.AddSystem()
+
+        # --- vehicle bodies and suspension connectors --------------------------------------
+        body_nodes = []
+        for _, idx in veh.nodes:
+            idx = list(idx)
+            nd = mbs.AddNode(NodeGenericODE2(
+                numberOfODE2Coordinates=len(idx), referenceCoordinates=[0.0] * len(idx),
+                initialCoordinates=list(model.q0[idx]), initialCoordinates_t=[0.0] * len(idx)))
+            mbs.AddObject(ObjectGenericODE2(nodeNumbers=[nd], massMatrix=veh.M[np.ix_(idx, idx)],
+                                            forceVector=list(veh.f_gravity[idx])))
+            body_nodes.append((nd, idx))
+        for con in veh.connectors:
+            nodes = [(nd, idx) for nd, idx in body_nodes if np.any(con.w[idx] != 0.0)]
+            cols = [i for _, idx in nodes for i in idx]
+            w = con.w[cols]
+            n = len(cols)
+            mbs.AddObject(ObjectGenericODE2(
+                nodeNumbers=[nd for nd, _ in nodes], massMatrix=np.zeros((n, n)),
+                stiffnessMatrix=con.k * np.outer(w, w), dampingMatrix=con.c * np.outer(w, w)))
+
+        # --- track window: nodes [rail modes, sleepers, ballast], objects [r, s] + [s, b] --------
+        # Splitting keeps Exudyn's dense products at (NM + N)^2 instead of (NM + 2N)^2.
+        self.NM = NM = trk.NM if trk is not None else 0
+        track_nodes = []
+        if trk is not None:
+            N = trk.N
+            for sl in (slice(0, NM), trk.sleepers, trk.ballast):
+                u0 = model.u0[sl]
+                track_nodes.append(mbs.AddNode(NodeGenericODE2(
+                    numberOfODE2Coordinates=u0.size, referenceCoordinates=[0.0] * u0.size,
+                    initialCoordinates=list(u0), initialCoordinates_t=[0.0] * u0.size)))
+            if any(np.any(X[:NM, NM + N:]) for X in (trk.M, trk.K, trk.C)):
+                raise ValueError("the track window couples rail and ballast directly")
+            rs = np.arange(NM + N)                 # rail + sleepers
+            sb = np.arange(NM, NM + 2 * N)         # sleepers + ballast
+            M_sb, K_sb, C_sb = (X[np.ix_(sb, sb)].copy() for X in (trk.M, trk.K, trk.C))
+            for X in (M_sb, K_sb, C_sb):
+                X[:N, :N] = 0.0                    # the sleeper block is counted in [r, s]
+            mbs.AddObject(ObjectGenericODE2(
+                nodeNumbers=track_nodes[:2], massMatrix=_sparse(exu, trk.M[np.ix_(rs, rs)]),
+                stiffnessMatrix=trk.K[np.ix_(rs, rs)], dampingMatrix=trk.C[np.ix_(rs, rs)]))
+            mbs.AddObject(ObjectGenericODE2(
+                nodeNumbers=track_nodes[1:], massMatrix=_sparse(exu, M_sb),
+                stiffnessMatrix=K_sb, dampingMatrix=C_sb))
+
+        # --- interaction object: Hertz contact + rotor unbalance ---------------------------------
+        wheel_q = [int(np.argmax(row)) for row in veh.wheel] if model.has_contact else []
+        unb_q = [i for i in range(veh.n) if veh.f_unbalance[i] != 0.0]
+        inter_nodes, layout = [], []      # layout: vehicle q index, or None (rail), per coordinate
+        if track_nodes:                   # the contact acts on the rail modes only
+            inter_nodes.append(track_nodes[0])
+            layout += [None] * NM
+        for nd, idx in body_nodes:
+            if any(i in wheel_q or i in unb_q for i in idx):
+                inter_nodes.append(nd)
+                layout += idx
+        n_int = len(layout)
+        pos = {i: k for k, i in enumerate(layout) if i is not None}
+        w_loc = np.array([pos[i] for i in wheel_q], dtype=np.int64)
+        r_loc = np.arange(NM, dtype=np.int64)
+        f_unb = np.zeros(n_int)
+        for i in unb_q:
+            f_unb[pos[i]] = model.unbalance * veh.f_unbalance[i]
+        G = model.G
+        # per-step data (load_step): rail modes under the wheels, irregularity, cos(w t)
+        self.cache = cache = {"k": -1, "Z": np.zeros((4, NM)), "zv": np.zeros(4), "cos": 1.0}
+        self._mode_scale = trk.mode_scale if trk is not None else 0.0
+
+        def force(mbs_, t, item, q, q_t):
+            return _interaction_force(np.asarray(q, dtype=float), w_loc, r_loc, cache["zv"],
+                                      cache["Z"], G, cache["cos"], f_unb)
+
+        zero_jac = np.zeros((n_int, n_int))
+
+        def jacobian(mbs_, t, item, q, q_t, f_ode2, f_ode2_t):
+            # The contact's tangent is rank 4 and moves with the wheels: it is applied exactly in
+            # the Newton update (Woodbury), so Exudyn's iteration matrix stays constant.
+            return zero_jac
+
+        if n_int:
+            mbs.AddObject(ObjectGenericODE2(
+                nodeNumbers=inter_nodes, massMatrix=_sparse(exu, np.zeros((n_int, n_int))),
+                forceUserFunction=force, jacobianUserFunction=jacobian))
+        self.load_step(0)
+        mbs.Assemble()
+
+        # global ODE2 indices
+        self.veh_ltg = np.empty(veh.n, dtype=np.int64)
+        for nd, idx in body_nodes:
+            self.veh_ltg[idx] = mbs.GetNodeODE2Index(nd) + np.arange(len(idx))
+        self.trk_ltg = np.zeros(0, dtype=np.int64)
+        if trk is not None:
+            self.trk_ltg = np.concatenate([
+                mbs.GetNodeODE2Index(nd) + np.arange(size, dtype=np.int64)
+                for nd, size in zip(track_nodes, (NM, trk.N, trk.N))])
+        self.n_sys = veh.n + (trk.n if trk is not None else 0)
+        self.wheel_g = self.veh_ltg[wheel_q] if wheel_q else np.zeros(0, dtype=np.int64)
+        self.rail_g = np.ascontiguousarray(self.trk_ltg[:NM])
+
+    def load_step(self, k: int):
+        """Cache the time-dependent data of step k (the end of the step being solved)."""
+        m, c = self.model, self.cache
+        if self.NM:
+            Z = np.empty((4, self.NM))
+            rail_modes(m.xi[k], m.track.L, self._mode_scale, Z)
+            c["Z"] = Z
+        c["zv"] = m.zv[k]
+        c["cos"] = np.cos(m.scenario.omega * m.t[k])
+        c["k"] = k
+
+    def compressions(self, x: np.ndarray) -> np.ndarray:
+        """Contact compressions for the global coordinate vector x at the cached step."""
+        return _compressions(x, self.wheel_g, self.rail_g, self.cache["zv"], self.cache["Z"])
+
+    def iteration_matrix(self) -> np.ndarray:
+        """J0 = M + gamma h C + beta h^2 K of the linear model, in Exudyn's global ordering."""
+        m = self.model
+        sc, veh, trk = m.scenario, m.vehicle, m.track
+        h, beta, gamma = sc.dt, sc.newmark_beta, sc.newmark_gamma
+        J = np.zeros((self.n_sys, self.n_sys))
+        J[np.ix_(self.veh_ltg, self.veh_ltg)] = veh.M + gamma * h * veh.C + beta * h * h * veh.K
+        if trk is not None:
+            J[np.ix_(self.trk_ltg, self.trk_ltg)] = trk.M + gamma * h * trk.C + beta * h * h * trk.K
+        return J
+
+
 def solve(model: CoupledModel, progress: bool = True):
     """Integrate the coupled model in Exudyn. Returns (q, qd, qdd, P, zr) like the Newmark engine."""
-    import exudyn as exu
-    import exudyn.solver
-    from exudyn.itemInterface import NodeGenericODE2, ObjectGenericODE2
+    return _run(_Build(model), progress)
 
-    exudyn.solver.solverCheckMemoryAllocationsThreshold = 10**18
+
+def _run(b: _Build, progress: bool, stats: dict | None = None):
+    exu, mbs, model, cache = b.exu, b.mbs, b.model, b.cache
     sc, veh, trk = model.scenario, model.vehicle, model.track
-    SC = exu.SystemContainer()
-    mbs = SC.AddSystem()
-
-    # --- vehicle bodies and suspension connectors ------------------------------------------
-    node_of = {}     # q index -> (node number, local index)
-    body_nodes = []
-    for name, idx in veh.nodes:
-        idx = list(idx)
-        nd = mbs.AddNode(NodeGenericODE2(
-            numberOfODE2Coordinates=len(idx), referenceCoordinates=[0.0] * len(idx),
-            initialCoordinates=list(model.q0[idx]), initialCoordinates_t=[0.0] * len(idx)))
-        sub = veh.M[np.ix_(idx, idx)]
-        mbs.AddObject(ObjectGenericODE2(nodeNumbers=[nd], massMatrix=sub,
-                                        forceVector=list(veh.f_gravity[idx])))
-        body_nodes.append((nd, idx))
-        for local, i in enumerate(idx):
-            node_of[i] = (nd, local)
-    for con in veh.connectors:
-        nodes = [(nd, idx) for nd, idx in body_nodes if np.any(con.w[idx] != 0.0)]
-        cols = [i for _, idx in nodes for i in idx]
-        w = con.w[cols]
-        n = len(cols)
-        mbs.AddObject(ObjectGenericODE2(
-            nodeNumbers=[nd for nd, _ in nodes], massMatrix=np.zeros((n, n)),
-            stiffnessMatrix=con.k * np.outer(w, w), dampingMatrix=con.c * np.outer(w, w)))
-
-    # --- track substructure -----------------------------------------------------------------
-    NM = trk.NM if trk is not None else 0
-    track_node = None
-    if trk is not None:
-        track_node = mbs.AddNode(NodeGenericODE2(
-            numberOfODE2Coordinates=trk.n, referenceCoordinates=[0.0] * trk.n,
-            initialCoordinates=list(model.u0), initialCoordinates_t=[0.0] * trk.n))
-        mbs.AddObject(ObjectGenericODE2(nodeNumbers=[track_node], massMatrix=trk.M,
-                                        stiffnessMatrix=trk.K, dampingMatrix=trk.C))
-
-    # --- interaction object: Hertz contact + rotor unbalance -----------------------------------
-    wheel_q = [int(np.argmax(row)) for row in veh.wheel] if model.has_contact else []
-    unb_q = [i for i in range(veh.n) if veh.f_unbalance[i] != 0.0]
-    inter_nodes, layout = [], []          # layout: q index (vehicle) or None (track) per coordinate
-    if track_node is not None:
-        inter_nodes.append(track_node)
-        layout += [None] * trk.n
-    for nd, idx in body_nodes:
-        if any(i in wheel_q or i in unb_q for i in idx):
-            inter_nodes.append(nd)
-            layout += idx
-    n_int = len(layout)
-    pos = {i: k for k, i in enumerate(layout) if i is not None}
-    w_loc = np.array([pos[i] for i in wheel_q], dtype=int)
-    f_unb = np.zeros(n_int)
-    for i in unb_q:
-        f_unb[pos[i]] = model.unbalance * veh.f_unbalance[i]
-    G = model.G
-    cache = {"Z": np.zeros((4, NM)), "zv": np.zeros(4), "cos": 1.0, "shift_done": 0}
-
-    def compressions(q):
-        d = q[w_loc] - cache["zv"]
-        if NM:
-            d = d - cache["Z"] @ q[:NM]
-        return d
-
-    def force(mbs_, t, item, q, q_t):
-        f = cache["cos"] * f_unb
-        if w_loc.size:
-            P = hertz_forces(compressions(np.asarray(q)), G)
-            f = f.copy()
-            f[w_loc] -= P
-            if NM:
-                f[:NM] += cache["Z"].T @ P
-        return f
-
-    def jacobian(mbs_, t, item, q, q_t, f_ode2, f_ode2_t):
-        J = np.zeros((n_int, n_int))
-        if w_loc.size:
-            kt = hertz_stiffnesses(compressions(np.asarray(q)), G)
-            A = np.zeros((4, n_int))           # d delta / d q
-            A[np.arange(4), w_loc] = 1.0
-            if NM:
-                A[:, :NM] = -cache["Z"]
-            B = -A                             # generalised direction of +P
-            J = -(B.T * kt) @ A                # d(-f)/dq: Exudyn adds K and C itself
-        return f_ode2 * J
-
-    if n_int:
-        mbs.AddObject(ObjectGenericODE2(nodeNumbers=inter_nodes, massMatrix=np.zeros((n_int, n_int)),
-                                        forceUserFunction=force, jacobianUserFunction=jacobian))
-
-    def load_step(k):
-        if NM:
-            cache["Z"] = trk.modes_at(model.xi[k])
-        cache["zv"] = model.zv[k]
-        cache["cos"] = np.cos(sc.omega * model.t[k])
-
-    load_step(0)
-    mbs.Assemble()
     sd = mbs.systemData
-    veh_ltg = np.empty(veh.n, dtype=int)
-    for nd, idx in body_nodes:
-        veh_ltg[idx] = mbs.GetNodeODE2Index(nd) + np.arange(len(idx))
-    trk_ltg = (mbs.GetNodeODE2Index(track_node) + np.arange(trk.n)) if trk is not None else None
+    h, beta, gamma = sc.dt, sc.newmark_beta, sc.newmark_gamma
+    s_scale = beta * h * h                  # Exudyn's residual / Jacobian scaling
+    g_prime = gamma / (beta * h)            # d q_t / d q within a step
+    b_prime = 1.0 / (beta * h * h)          # d q_tt / d q within a step
+    NM, wheel_g, rail_g = b.NM, b.wheel_g, b.rail_g
+    has_contact = wheel_g.size > 0
+    G = model.G
+    CUR = exu.ConfigurationType.Current
+    SOS = exu.ConfigurationType.StartOfStep
+    lin = {"Jw": None, "Jr": None, "X": None, "H": None, "Xk": -1, "checked": False}
+
+    def init_contact_basis(solver):
+        """J0^-1 on the contact directions, once; J0 checked against Exudyn's iteration matrix."""
+        ref = b.iteration_matrix()
+        # the sparse solver returns its matrix, the dense one keeps the inverse: accept either
+        Jx = np.asarray(solver.GetSystemJacobian())[:b.n_sys, :b.n_sys]
+        same = np.abs(Jx - ref).max() <= 1e-9 * np.abs(ref).max()
+        if not same and np.abs(ref @ Jx - np.eye(b.n_sys)).max() > 1e-6:
+            raise RuntimeError("Exudyn's iteration matrix differs from M + gamma h C + beta h^2 K "
+                               "(the contact correction assumes it)")
+        lu = scipy.linalg.lu_factor(ref)
+        E = np.zeros((b.n_sys, wheel_g.size + rail_g.size))
+        E[wheel_g, np.arange(wheel_g.size)] = 1.0
+        E[rail_g, wheel_g.size + np.arange(rail_g.size)] = 1.0
+        cols = scipy.linalg.lu_solve(lu, E)
+        lin["Jw"] = np.ascontiguousarray(cols[:, :wheel_g.size])
+        lin["Jr"] = np.ascontiguousarray(cols[:, wheel_g.size:])
+
+    def contact_basis():
+        """X = J0^-1 A^T and H = A X at the cached step (computed once per step)."""
+        if lin["Xk"] != cache["k"]:
+            X = lin["Jw"]
+            if NM:
+                X = X - lin["Jr"] @ cache["Z"].T
+            H = X[wheel_g]
+            if NM:
+                H = H - cache["Z"] @ X[rail_g]
+            lin["X"], lin["H"], lin["Xk"] = np.ascontiguousarray(X), np.ascontiguousarray(H), cache["k"]
+        return lin["X"], lin["H"]
+
+    counts = {"updates": 0}
+
+    def newton_update(solver, mbs_, settings, initial):
+        q = sd.GetODE2Coordinates(CUR)
+        v = sd.GetODE2Coordinates_t(CUR)
+        a = sd.GetODE2Coordinates_tt(CUR)
+        if initial:                                   # Newmark predictor, accelerations from zero
+            q += h * v + (h * h * (0.5 - beta)) * a
+            v += (h * (1.0 - gamma)) * a
+            a[:] = 0.0
+        else:
+            counts["updates"] += 1
+            y = np.asarray(solver.GetNewtonSolution())[:b.n_sys]
+            if has_contact:
+                if lin["Jw"] is None:
+                    init_contact_basis(solver)
+                X, H = contact_basis()
+                y = _contact_correction(y, q, X, H, cache["Z"], wheel_g, rail_g, cache["zv"],
+                                        G, s_scale)
+            q -= y
+            v -= g_prime * y
+            a -= b_prime * y
+        # lists: Exudyn converts them faster than numpy arrays
+        sd.SetODE2Coordinates(q.tolist(), CUR)
+        sd.SetODE2Coordinates_t(v.tolist(), CUR)
+        sd.SetODE2Coordinates_tt(a.tolist(), CUR)
+        return True
 
     n = sc.steps
     out_q = np.empty((n + 1, veh.n)); out_v = np.empty_like(out_q); out_a = np.empty_like(out_q)
     out_P = np.zeros((n + 1, 4)); out_zr = np.zeros((n + 1, 4))
-    step_of = lambda t: int(round(t / sc.dt))
-    cfgs = (exu.ConfigurationType.Current, exu.ConfigurationType.StartOfStep)
+    shift_done = {"n": 0}
+
+    def step_of(t):
+        return int(round(t / h))
 
     def pre_step(mbs_, t):
         k = step_of(t)
-        if trk is not None and model.shifts[k] > cache["shift_done"]:
-            for cfg in cfgs:
+        if trk is not None and model.shifts[k] > shift_done["n"]:
+            for cfg in (CUR, SOS):
                 for get, put in ((sd.GetODE2Coordinates, sd.SetODE2Coordinates),
                                  (sd.GetODE2Coordinates_t, sd.SetODE2Coordinates_t),
                                  (sd.GetODE2Coordinates_tt, sd.SetODE2Coordinates_tt)):
-                    x = np.array(get(configuration=cfg))
-                    u = x[trk_ltg]
-                    for _ in range(model.shifts[k] - cache["shift_done"]):
+                    x = get(configuration=cfg)
+                    u = x[b.trk_ltg]
+                    for _ in range(model.shifts[k] - shift_done["n"]):
                         u = trk.shift(u)
-                    x[trk_ltg] = u
-                    put(x, configuration=cfg)
-            cache["shift_done"] = int(model.shifts[k])
-        load_step(k)
+                    x[b.trk_ltg] = u
+                    put(x.tolist(), configuration=cfg)
+            shift_done["n"] = int(model.shifts[k])
+        b.load_step(k)
         return True
 
     bar_holder = {}
 
     def record(k):
-        x = np.asarray(sd.GetODE2Coordinates())
-        out_q[k] = x[veh_ltg]
-        out_v[k] = np.asarray(sd.GetODE2Coordinates_t())[veh_ltg]
-        out_a[k] = np.asarray(sd.GetODE2Coordinates_tt())[veh_ltg]
-        if w_loc.size:
-            qi = np.zeros(n_int)
-            if trk is not None:
-                qi[:trk.n] = x[trk_ltg]
-            for i, kk in pos.items():
-                qi[kk] = x[veh_ltg[i]]
-            out_P[k] = hertz_forces(compressions(qi), G)
+        x = sd.GetODE2Coordinates(CUR)
+        out_q[k] = x[b.veh_ltg]
+        out_v[k] = sd.GetODE2Coordinates_t(CUR)[b.veh_ltg]
+        out_a[k] = sd.GetODE2Coordinates_tt(CUR)[b.veh_ltg]
+        if has_contact:
+            out_P[k] = hertz_forces(b.compressions(x), G)
             if NM:
-                out_zr[k] = cache["Z"] @ qi[:NM]
+                out_zr[k] = cache["Z"] @ x[rail_g]
 
     def post_step(mbs_, t):
         k = step_of(t)
         record(k)
-        if k % 500 == 0:
-            bar_holder["bar"].update(500)
+        if k % PROGRESS_EVERY == 0:
+            bar_holder["bar"].update(PROGRESS_EVERY)
         return True
 
     mbs.SetPreStepUserFunction(pre_step)
     mbs.SetPostStepUserFunction(post_step)
     settings = _settings(exu, sc)
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.SetUserFunctionComputeNewtonUpdate(mbs, newton_update)
     with _quiet(exu), progress_bar(n, "exudyn", progress) as bar:
         bar_holder["bar"] = bar
         record(0)
-        out_a[0] = np.nan  # filled below from the initial accelerations Exudyn computes
         try:
-            mbs.SolveDynamic(settings)
-        except (exu.SolverError, RuntimeError, ValueError) as exc:
-            reached = _time_reached(mbs, sc.dt)
-            raise SolverError(f"Exudyn solver failed: {exc}", reached) from None
-    out_a[0] = _initial_accelerations(model)
+            ok = solver.SolveSystem(mbs, settings)
+        except Exception as exc:  # Exudyn wraps errors in user functions (ModelError, RuntimeError)
+            raise SolverError(f"Exudyn solver failed: {exc}", _time_reached(solver, h)) from None
+        if not ok:
+            msg = solver.GetErrorString() or "Newton did not converge"
+            raise SolverError(f"Exudyn solver failed: {msg}", _time_reached(solver, h))
+        bar.update(n % PROGRESS_EVERY)
+    out_a[0] = model.initial_vehicle_acceleration()
+    if stats is not None:
+        it = solver.it
+        stats.update(newton_iterations=int(it.newtonStepsCount), jacobians=int(it.newtonJacobiCount),
+                     steps=n, corrected_updates=counts["updates"], timer=str(solver.timer))
     return out_q, out_v, out_a, out_P, out_zr
 
 
-def _initial_accelerations(model: CoupledModel) -> np.ndarray:
-    """Vehicle accelerations at t = 0 from the equations of motion (the state starts at rest)."""
-    veh = model.vehicle
-    f = model.vehicle_force(0.0) - veh.wheel.T @ model.P_init - veh.K @ model.q0
-    return np.linalg.solve(veh.M, f)
-
-
-def _time_reached(mbs, dt: float) -> float:
+def _time_reached(solver, dt: float) -> float:
+    """Time of the last completed step (Exudyn's currentTime is that of the failed step)."""
     try:
-        return max(0.0, float(mbs.sys["dynamicSolver"].it.currentTime) - dt)
-    except Exception:  # the solver object may not exist if it failed during set-up
+        return max(0.0, float(solver.it.currentTime) - dt)
+    except Exception:  # the solver may have failed during set-up
         return 0.0

@@ -22,25 +22,9 @@ from ..contact import hertz_force, hertz_stiffness
 from ..errors import SolverError
 from ..model import CoupledModel
 from ..progress import progress_bar
+from ..track import rail_modes
 
 CHUNK = 2000  # steps between progress updates
-
-
-@numba.njit(cache=True)
-def _modes(xi, NM, L, scale, out):
-    """Mode shapes sqrt(2/(mr L)) sin(k pi xi / L), k = 1..NM, by the Chebyshev recurrence."""
-    if xi < 0.0 or xi > L:
-        out[:] = 0.0
-        return
-    th = np.pi * xi / L
-    c2 = 2.0 * np.cos(th)
-    s_prev = 0.0
-    s = np.sin(th)
-    for k in range(NM):
-        out[k] = scale * s
-        s_next = c2 * s - s_prev
-        s_prev = s
-        s = s_next
 
 
 @numba.njit(cache=True)
@@ -103,8 +87,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
         else:
             xt = np.zeros(0)
         if has_contact:
-            for w in range(4):
-                _modes(xi[n + 1, w], NM, L, mode_scale, Z[w])
+            rail_modes(xi[n + 1], L, mode_scale, Z)
             H = Hv.copy()
             if NM > 0:
                 H += Z @ (R_rail @ Z.T)
@@ -157,7 +140,7 @@ def solve(model: CoupledModel, progress: bool = True):
         if not np.allclose(trk.M, np.diag(Mt)):
             raise ValueError("the Newmark engine expects a diagonal track mass matrix")
         Kt_inv = scipy.linalg.inv(trk.K + a0 * trk.M + a1 * trk.C)
-        NM, N, L, scale = trk.NM, trk.N, trk.L, np.sqrt(2.0 / (trk.mr * trk.L))
+        NM, N, L, scale = trk.NM, trk.N, trk.L, trk.mode_scale
         Ct, S = trk.C, trk.S
     else:
         Mt = np.zeros(0)
@@ -171,8 +154,7 @@ def solve(model: CoupledModel, progress: bool = True):
     qv, vv = model.q0.copy(), np.zeros(nv)
     qt, vt = model.u0.copy(), np.zeros(trk.n if trk else 0)
     P = model.P_init.copy()
-    f0 = model.vehicle_force(0.0) - W.T @ P
-    av = np.linalg.solve(veh.M, f0 - veh.K @ qv)
+    av = model.initial_vehicle_acceleration()
     if trk is not None:
         f_t = np.zeros(trk.n)
         f_t[:NM] = model.rail_modes(0).T @ P
