@@ -416,6 +416,8 @@ def _run(b: _Build, progress: bool, stats: dict | None = None):
             ok = solver.SolveSystem(mbs, settings)
         except Exception as exc:  # Exudyn wraps errors in user functions (ModelError, RuntimeError)
             raise SolverError(f"Exudyn solver failed: {exc}", _time_reached(solver, h)) from None
+        finally:
+            _release(b)
         if not ok:
             msg = solver.GetErrorString() or "Newton did not converge"
             raise SolverError(f"Exudyn solver failed: {msg}", _time_reached(solver, h))
@@ -426,6 +428,18 @@ def _run(b: _Build, progress: bool, stats: dict | None = None):
         stats.update(newton_iterations=int(it.newtonStepsCount), jacobians=int(it.newtonJacobiCount),
                      steps=n, corrected_updates=counts["updates"], timer=str(solver.timer))
     return out_q, out_v, out_a, out_P, out_zr
+
+
+def _release(b: _Build) -> None:
+    """Drop the system and its Python user functions.
+
+    The user functions are closures over the system, and Exudyn's C++ objects hold them, which
+    is a reference cycle Python's collector cannot see: without this each run leaks ~1.6 MB
+    (benchmarks/bench_env_memory.py).
+    """
+    b.mbs.SetPreStepUserFunction(0)
+    b.mbs.SetPostStepUserFunction(0)
+    b.SC.Reset()
 
 
 def _time_reached(solver, dt: float) -> float:
