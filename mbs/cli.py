@@ -12,7 +12,7 @@ from .contact import TREADS
 from .errors import ParameterError, SolverError
 from .model import Scenario
 from .parameters import Parameters, parse_assignments
-from .simulation import ENGINES, simulate
+from .simulation import DEFAULT_ENGINE, ENGINES, simulate
 from .track import TRACK_OPTIONS
 from .vehicle import MOTOR_OPTIONS
 
@@ -22,7 +22,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser("simulate", help="run one vehicle-track simulation and print a summary")
-    sim.add_argument("--engine", choices=ENGINES, default="newmark")
+    sim.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE)
     sim.add_argument("--speed", type=float, default=250.0, metavar="KMH", help="train speed (km/h)")
     sim.add_argument("--duration", type=float, default=10.0, metavar="S", help="simulated time (s)")
     sim.add_argument("--dt", type=float, default=5e-4, metavar="S", help="time step (s)")

@@ -13,7 +13,7 @@ from .model import Scenario, build
 from .results import Result
 
 ENGINES = ("newmark", "exudyn")
-DEFAULT_ENGINE = "newmark"
+DEFAULT_ENGINE = "exudyn"  # the multibody engine; Newmark is its independent cross-check
 PROGRESS_MIN_STEPS = 5000  # shorter runs show no progress bar by default
 
 

@@ -64,7 +64,7 @@ def test_modes_match_single_dof_estimates():
 
 
 def test_python_api_result():
-    res = simulate(Scenario(duration=0.1, motor="lumped"), progress=False)
+    res = simulate(Scenario(duration=0.1, motor="lumped"), engine="newmark", progress=False)
     assert isinstance(res, Result)
     m = res.metrics()
     assert set(METRIC_KEYS) <= set(m)

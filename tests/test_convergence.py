@@ -8,7 +8,7 @@ from mbs.model import DEFAULT_MODES_PER_SLEEPER, DEFAULT_SLEEPERS
 
 def sleeper_force_amplitude(sc):
     """Amplitude (N) of the wheel-1 force at the sleeper-passing frequency on a smooth track."""
-    res = simulate(sc.replace(irregularity="none", discard=0.4), progress=False)
+    res = simulate(sc.replace(irregularity="none", discard=0.4), engine="newmark", progress=False)
     w = res.window
     om = 2 * np.pi * sc.speed / sc.params.ls
     t, y = res.t[w], res.signal("wheel1_force")[w]
@@ -19,7 +19,7 @@ def sleeper_force_amplitude(sc):
 
 def test_time_step_convergence_second_order():
     base = Scenario(duration=1.2, discard=0.2, seed=2)
-    vals = {dt: simulate(base.replace(dt=dt), progress=False).metrics()
+    vals = {dt: simulate(base.replace(dt=dt), engine="newmark", progress=False).metrics()
             for dt in (1e-3, 5e-4, 2.5e-4)}
     for key in ("motor1_z_acc_rms", "motor1_pitch_acc_rms"):
         a, b, c = (vals[dt][key] for dt in (1e-3, 5e-4, 2.5e-4))

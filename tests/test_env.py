@@ -12,7 +12,7 @@ import envs
 from envs.motor_suspension import DesignConditions, MotorSuspensionEnv, evaluate
 from mbs import Parameters, Scenario, simulate
 
-FAST = dict(duration=0.3, discard=0.05)
+FAST = dict(duration=0.3, discard=0.05, engine="newmark")
 
 
 def make(**kw):
@@ -35,9 +35,9 @@ def test_reward_is_formula_of_direct_simulations():
     design = info["design"]
     assert design["Km1"] == pytest.approx(1e5 * 1e3 ** (1.3 / 2), rel=1e-6)
     assert design["Cm2"] == pytest.approx(10 * 1e4 ** (0.3 / 2), rel=1e-6)
-    base = Scenario(speed_kmh=200.0, seed=seed, **FAST)
-    m_ref = simulate(base, progress=False).metrics()
-    m = simulate(base.replace(params=Parameters().replace(**design)), progress=False).metrics()
+    base = Scenario(speed_kmh=200.0, seed=seed, duration=FAST["duration"], discard=FAST["discard"])
+    m_ref = simulate(base, engine="newmark", progress=False).metrics()
+    m = simulate(base.replace(params=Parameters().replace(**design)), engine="newmark", progress=False).metrics()
     s = [m[k] / m_ref[k] for k in ("motor1_z_acc_rms", "motor1_pitch_acc_rms", "motor1_clearance_rms")]
     assert reward == pytest.approx(-(1.0 * s[0] + 0.5 * s[1] + 2.0 * s[2]), rel=1e-12)
     assert info["metrics"]["motor1_z_acc_rms"] == pytest.approx(m["motor1_z_acc_rms"], rel=1e-12)
@@ -137,7 +137,7 @@ def test_evaluate_matches_env():
     assert ev.sigmas[0] == pytest.approx(ev.metrics["motor1_z_acc_rms"] / ev.baseline["motor1_z_acc_rms"])
 
 
-_prop_env = MotorSuspensionEnv(duration=0.1, discard=0.0)
+_prop_env = MotorSuspensionEnv(duration=0.1, discard=0.0, engine="newmark")
 _prop_env.reset(seed=0)
 
 
@@ -147,3 +147,17 @@ def test_random_actions_never_crash(action):
     _, reward, terminated, truncated, info = _prop_env.step(np.array(action, dtype=np.float32))
     assert math.isfinite(reward) and (terminated or truncated)
     assert _prop_env.observation_space.contains(_prop_env._obs)
+
+
+def test_default_engine_is_exudyn_and_agrees():
+    """The env runs on Exudyn unless told otherwise; its reward matches the Newmark engine's."""
+    kw = dict(duration=0.3, discard=0.05)
+    a = MotorSuspensionEnv(**kw)
+    assert a.conditions.engine == "exudyn"
+    b = MotorSuspensionEnv(engine="newmark", **kw)
+    action = np.array([0.2, -0.4, 0.1, 0.3], dtype=np.float32)
+    rewards = []
+    for env in (a, b):
+        env.reset(options={"irregularity_seed": 4})
+        rewards.append(env.step(action)[1])
+    assert rewards[0] == pytest.approx(rewards[1], rel=1e-6)

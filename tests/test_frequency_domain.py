@@ -33,13 +33,14 @@ def steady_amplitude(res, name, omega, last):
     return c[0] + 1j * c[1]
 
 
+@pytest.mark.parametrize("engine", ["newmark", "exudyn"])
 @pytest.mark.parametrize("motor", ["elastic", "lumped", "isolated"])
 @pytest.mark.parametrize("omega", [300.0, 490.0])
-def test_newmark_steady_state_equals_warped_frf(motor, omega):
+def test_steady_state_equals_warped_frf(motor, omega, engine):
     p = Parameters()
     dt = 5e-4
     res = simulate(Scenario(params=p, track="rigid", irregularity="none", motor=motor,
-                            rotor_speed=omega, duration=14.0, dt=dt), progress=False)
+                            rotor_speed=omega, duration=14.0, dt=dt), engine=engine, progress=False)
     w_tilde = 2 / dt * np.tan(omega * dt / 2)
     expect = frf_acceleration(p, motor, w_tilde) * omega**2
     for coord, name in [("zm1", "motor1_z_acc"), ("bm1", "motor1_pitch_acc"),
@@ -56,7 +57,7 @@ def test_fine_step_approaches_continuous_frf():
     p = Parameters()
     omega, dt = 490.0, 1e-4
     res = simulate(Scenario(params=p, track="rigid", irregularity="none", rotor_speed=omega,
-                            duration=12.0, dt=dt), progress=False)
+                            duration=12.0, dt=dt), engine="newmark", progress=False)
     expect = frf_acceleration(p, "elastic", omega) * omega**2
     got = steady_amplitude(res, "motor1_z_acc", omega, 1.0)
     assert abs(got - expect[IDX["zm1"]]) / abs(expect[IDX["zm1"]]) < 2e-3

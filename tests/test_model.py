@@ -64,7 +64,7 @@ def test_nothing_moves_without_excitation(track):
     p = Parameters().replace(e=0.0)
     for speed in ([0.0, 250.0] if track == "rigid" else [0.0]):
         res = simulate(Scenario(params=p, track=track, irregularity="none", speed_kmh=speed,
-                                duration=0.3), progress=False)
+                                duration=0.3), engine="newmark", progress=False)
         assert np.abs(res.x).max() < 1e-9
         assert np.abs(res.a).max() < 1e-6
         assert np.allclose(res.P, res.static_wheel_load, rtol=1e-7)
@@ -81,7 +81,7 @@ def test_shift_matrix_is_the_exact_projection():
 
 
 def test_isolated_motor_has_no_wheel_outputs():
-    res = simulate(Scenario(motor="isolated", duration=0.2), progress=False)
+    res = simulate(Scenario(motor="isolated", duration=0.2), engine="newmark", progress=False)
     m = res.metrics()
     assert m["wheel1_force_max"] is None and m["static_wheel_load"] is None
     assert m["carbody_z_acc_rms"] == 0.0 and m["motor1_z_acc_rms"] > 1.0
@@ -91,5 +91,5 @@ def test_solver_failure_names_time_reached():
     """beta = 0.02 makes Newmark conditionally stable: the stiff rail modes blow up."""
     from mbs import SolverError
     with pytest.raises(SolverError, match=r"simulated time reached: \d+\.\d+ s") as err:
-        simulate(Scenario(duration=0.5, newmark_beta=0.02), progress=False)
+        simulate(Scenario(duration=0.5, newmark_beta=0.02), engine="newmark", progress=False)
     assert 0.0 <= err.value.time_reached < 0.5

@@ -13,8 +13,8 @@ def test_window_matches_long_track():
     base = Scenario(speed_kmh=250, duration=1.0, seed=4)
     run_length = base.speed * base.duration
     long_n = int(np.ceil((base.span + run_length + 2 * 7.5) / base.params.ls))
-    win = simulate(base, progress=False)
-    ref = simulate(base.replace(recycle_track=False, n_sleepers=long_n), progress=False)
+    win = simulate(base, engine="newmark", progress=False)
+    ref = simulate(base.replace(recycle_track=False, n_sleepers=long_n), engine="newmark", progress=False)
     assert ref.inputs["n_sleepers"] > 2.5 * DEFAULT_SLEEPERS
     skip = ref.t > 0.05
     for name in ["wheel1_force", "wheel4_force"]:
