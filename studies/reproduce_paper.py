@@ -81,13 +81,16 @@ def build_cases(P: dict, engine: str) -> dict:
         for label, over in VARIANTS_2:
             out["variants2"].append(case(speed_kmh=200.0, duration=d, dt=DEFAULT_DT, seed=s,
                                          engine=engine, **over))
-    for name, (lo, hi) in SWEEP_RANGES.items():
-        for v in np.geomspace(lo, hi, P["sweep_points"]):
-            for s in P["sweep_seeds"]:
-                out["fig7"].append(case(speed_kmh=250.0, duration=d, seed=s, engine=engine,
-                                        params={name: float(v)}))
-    for s in P["sweep_seeds"]:
-        out["fig7"].append(case(speed_kmh=250.0, duration=d, seed=s, engine=engine))
+    # the default step is left implicit in these cases (Scenario's default), the paper's is explicit
+    steps = [{} if dt == DEFAULT_DT else {"dt": dt} for dt in P["dts"]]
+    for step in steps:
+        for name, (lo, hi) in SWEEP_RANGES.items():
+            for v in np.geomspace(lo, hi, P["sweep_points"]):
+                for s in P["sweep_seeds"]:
+                    out["fig7"].append(case(speed_kmh=250.0, duration=d, seed=s, engine=engine,
+                                            params={name: float(v)}, **step))
+        for s in P["sweep_seeds"]:
+            out["fig7"].append(case(speed_kmh=250.0, duration=d, seed=s, engine=engine, **step))
     grid = np.geomspace(1e5, 1e8, P["map_points"])
     for v in P["map_speeds"]:
         out["map"].append(case(speed_kmh=v, duration=d, seed=0, engine=engine))
@@ -163,15 +166,20 @@ def reproduce(out: str, quick: bool = False, engine: str = "newmark", workers=No
         add("Fig. 2 (200 km/h)", f"motor 1 max |z acc| [m/s²], {vlabel}", groups["variants2"],
             "motor1_z_acc_max", PAPER["fig2_motor_max"][0], "input the paper leaves open")
 
-    fig7 = _fig7(recs, groups["fig7"], P, out)
-    rows.append({"study": "Fig. 7 (250 km/h)", "quantity": "sensitivity ranking of sigma1+sigma2",
-                 "ours_mean": None, "ours_sd": None, "n_seeds": len(P["sweep_seeds"]),
-                 "paper": None, "difference_%": None,
-                 "note": f"ours {' > '.join(fig7['ranking'])}; paper {' > '.join(PAPER['fig7_ranking'])}"})
-    for name, opt in fig7["optima"].items():
-        rows.append({"study": "Fig. 7 (250 km/h)", "quantity": f"optimum {name} for sigma1 / sigma2 / sigma3",
-                     "ours_mean": None, "ours_sd": None, "n_seeds": len(P["sweep_seeds"]), "paper": None,
-                     "difference_%": None, "note": " / ".join(f"{v:.3g}" for v in opt)})
+    for dt in P["dts"]:
+        tag = f"dt = {dt * 1e3:g} ms"
+        sel = [c for c in groups["fig7"] if c.get("dt", DEFAULT_DT) == dt]
+        suffix = "" if dt == DEFAULT_DT else f"_dt{dt * 1e3:g}ms"
+        fig7 = _fig7(recs, sel, P, out, suffix, tag)
+        rows.append({"study": "Fig. 7 (250 km/h)", "quantity": f"sensitivity ranking of sigma1+sigma2, {tag}",
+                     "ours_mean": None, "ours_sd": None, "n_seeds": len(P["sweep_seeds"]),
+                     "paper": None, "difference_%": None,
+                     "note": f"ours {' > '.join(fig7['ranking'])}; paper {' > '.join(PAPER['fig7_ranking'])}"})
+        for name, opt in fig7["optima"].items():
+            rows.append({"study": "Fig. 7 (250 km/h)",
+                         "quantity": f"optimum {name} for sigma1 / sigma2 / sigma3, {tag}",
+                         "ours_mean": None, "ours_sd": None, "n_seeds": len(P["sweep_seeds"]),
+                         "paper": None, "difference_%": None, "note": " / ".join(f"{v:.3g}" for v in opt)})
     opt_speed = _map(recs, groups["map"], P, out)
     for v, (k1, k2, s1) in opt_speed.items():
         rows.append({"study": "beyond: Km1 x Km2 map", "quantity": f"optimum of sigma1 at {v:g} km/h",
@@ -182,7 +190,7 @@ def reproduce(out: str, quick: bool = False, engine: str = "newmark", workers=No
     return rows
 
 
-def _fig7(recs, cases, P, out) -> dict:
+def _fig7(recs, cases, P, out, suffix="", tag="") -> dict:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -211,15 +219,15 @@ def _fig7(recs, cases, P, out) -> dict:
         spans[name] = float(np.ptp(mean[:, 0] + mean[:, 1]))
         for i, v in enumerate(values):
             sweep_rows.append([name, v, *mean[i], *sd[i]])
-    fig.suptitle("Fig. 7: motor 1 response against the motor suspension parameters (250 km/h)")
-    fig.savefig(os.path.join(out, "fig7.png"), dpi=110)
+    fig.suptitle(f"Fig. 7: motor 1 response against the motor suspension parameters (250 km/h, {tag})")
+    fig.savefig(os.path.join(out, f"fig7{suffix}.png"), dpi=110)
     plt.close(fig)
-    with open(os.path.join(out, "sweep.csv"), "w", newline="") as f:
+    with open(os.path.join(out, f"sweep{suffix}.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["param", "value", "sigma1", "sigma2", "sigma3", "sd1", "sd2", "sd3"])
         w.writerows(sweep_rows)
     ranking = sorted(spans, key=spans.get, reverse=True)
-    with open(os.path.join(out, "fig7_summary.json"), "w") as f:
+    with open(os.path.join(out, f"fig7_summary{suffix}.json"), "w") as f:
         json.dump({"optima": optima, "sensitivity_span_sigma1_plus_sigma2": spans, "ranking": ranking}, f, indent=1)
     return {"optima": optima, "ranking": ranking, "spans": spans}
 
