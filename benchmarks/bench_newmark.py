@@ -23,14 +23,14 @@ def main(argv=None):
     ap.add_argument("--json")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
-    simulate(Scenario(duration=0.05), progress=False)  # compile / load the JIT cache
+    simulate(Scenario(duration=0.05), engine="newmark", progress=False)  # compile / load the JIT cache
     rows = []
     for speed, duration in CASES:
         sc = Scenario(speed_kmh=speed, duration=duration)
         walls = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            simulate(sc, progress=False)
+            simulate(sc, engine="newmark", progress=False)
             walls.append(time.perf_counter() - t0)
         wall = min(walls)
         rows.append({"speed_kmh": speed, "duration_s": duration, "distance_m": sc.speed * duration,

@@ -5,7 +5,8 @@
 For each setting two runs at 250 km/h: a smooth track (the wheel-rail force then oscillates at the
 sleeper-passing frequency v / ls = 115.7 Hz, whose amplitude we fit by least squares) and the
 default German low-interference track (motor 1 and car-body RMS, wheel-force extremes).
-Writes convergence.csv, convergence.md and convergence.png in --out.
+Writes convergence.csv, convergence.md and convergence.png in --out. Runs on the Newmark engine
+(``--engine exudyn`` for the other; the two agree to ~1e-8).
 """
 from __future__ import annotations
 
@@ -25,11 +26,11 @@ def harmonic_amplitude(t, y, omega):
     return float(np.hypot(c[0], c[1]))
 
 
-def measure(sc: Scenario) -> dict:
-    smooth = simulate(sc.replace(irregularity="none", discard=0.5), progress=False)
+def measure(sc: Scenario, engine: str = "newmark") -> dict:
+    smooth = simulate(sc.replace(irregularity="none", discard=0.5), engine=engine, progress=False)
     w = smooth.window
     f_sp = sc.speed / sc.params.ls
-    rough = simulate(sc.replace(discard=0.5), progress=False)
+    rough = simulate(sc.replace(discard=0.5), engine=engine, progress=False)
     m = rough.metrics()
     return {
         "sleeper_force_amp_N": harmonic_amplitude(smooth.t[w], smooth.signal("wheel1_force")[w],
@@ -61,12 +62,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/convergence")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--engine", default="newmark", choices=("newmark", "exudyn"))
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     rows = []
     all_cases = list(cases(args.quick))
     for study, value, sc in tqdm(all_cases, desc="convergence", file=None):
-        rows.append({"study": study, "value": value, **measure(sc)})
+        rows.append({"study": study, "value": value, **measure(sc, args.engine)})
     keys = list(rows[0])
     with open(os.path.join(args.out, "convergence.csv"), "w", newline="") as f:
         wr = csv.DictWriter(f, fieldnames=keys)
