@@ -11,22 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 from mbs import Scenario, simulate
+from timing import best_wall
 from mbs.engines import exudyn as exudyn_engine
 from mbs.model import build
 
 TARGET_WALL_S = 20.0
-
-
-def best_wall(sc: Scenario, engine: str, repeat: int) -> float:
-    walls = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        simulate(sc, engine, progress=False)
-        walls.append(time.perf_counter() - t0)
-    return min(walls)
 
 
 def main(argv=None):

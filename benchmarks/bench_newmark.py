@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
 
 from mbs import Scenario, simulate
+from timing import best_wall
 
 CASES = [(250.0, 10.0), (350.0, 10.0), (250.0, 30.0)]
 
@@ -27,12 +27,7 @@ def main(argv=None):
     rows = []
     for speed, duration in CASES:
         sc = Scenario(speed_kmh=speed, duration=duration)
-        walls = []
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            simulate(sc, engine="newmark", progress=False)
-            walls.append(time.perf_counter() - t0)
-        wall = min(walls)
+        wall = best_wall(sc, "newmark", args.repeat)
         rows.append({"speed_kmh": speed, "duration_s": duration, "distance_m": sc.speed * duration,
                      "wall_s": wall, "sim_s_per_wall_s": duration / wall,
                      "us_per_step": 1e6 * wall / sc.steps})

@@ -75,12 +75,8 @@ class TrackWindow:
 
     def shift(self, state: np.ndarray) -> np.ndarray:
         """The track state (coordinates, velocities or accelerations) after moving forward by ls."""
-        out = np.empty_like(state)
-        out[: self.NM] = self.S @ state[: self.NM]
-        for sl in (self.sleepers, self.ballast):
-            block = state[sl]
-            out[sl.start: sl.stop - 1] = block[1:]
-            out[sl.stop - 1] = 0.0
+        out = np.array(state, dtype=float)
+        shift_window(out, self.S, self.NM, self.N)
         return out
 
 
@@ -100,6 +96,20 @@ def rail_modes(xi, L, scale, Z):
         for k in range(Z.shape[1]):
             Z[w, k] = scale * s
             s, s_prev = c2 * s - s_prev, s
+
+
+@numba.njit(cache=True)
+def shift_window(vec, S, NM, N):
+    """Move a track state vector forward by one sleeper spacing, in place.
+
+    Rail modes are projected (q' = S q); sleeper and ballast states move one place back, the bay
+    entering at the front is at rest. Compiled so the Newmark kernel can call it too.
+    """
+    vec[:NM] = S @ vec[:NM]
+    for blk in (NM, NM + N):
+        for i in range(N - 1):
+            vec[blk + i] = vec[blk + i + 1]
+        vec[blk + N - 1] = 0.0
 
 
 def build_track(p: Parameters, n_sleepers: int, n_modes: int) -> TrackWindow:

@@ -301,7 +301,7 @@ def _run(b: _Build, progress: bool, stats: dict | None = None):
     G = model.G
     CUR = exu.ConfigurationType.Current
     SOS = exu.ConfigurationType.StartOfStep
-    lin = {"Jw": None, "Jr": None, "X": None, "H": None, "Xk": -1, "checked": False}
+    lin = {"Jw": None, "Jr": None, "X": None, "H": None, "Xk": -1}
 
     def init_contact_basis(solver):
         """J0^-1 on the contact directions, once; J0 checked against Exudyn's iteration matrix."""

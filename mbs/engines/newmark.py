@@ -22,7 +22,7 @@ from ..contact import hertz_force, hertz_stiffness
 from ..errors import SolverError
 from ..model import CoupledModel
 from ..progress import progress_bar
-from ..track import rail_modes
+from ..track import rail_modes, shift_window
 
 CHUNK = 2000  # steps between progress updates
 
@@ -72,11 +72,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     for n in range(n0, n1):
         for _ in range(shifts[n + 1] - shifts[n]):
             for vec in (qt, vt, at):
-                rail = S @ vec[:NM]
-                vec[:NM] = rail
-                for blk in (NM, NM + N):
-                    vec[blk:blk + N - 1] = vec[blk + 1:blk + N].copy()
-                    vec[blk + N - 1] = 0.0
+                shift_window(vec, S, NM, N)
         tn = t[n + 1]
         rhs = fg + unb * np.cos(omega * tn) * fu + Mv @ (a0 * qv + a2 * vv + a3 * av) \
             + Cv @ (a1 * qv + a4 * vv + a5 * av)
