@@ -2,7 +2,7 @@
 
     python benchmarks/bench_track_size.py [--sleepers 40 60 120] [--repeat N] [--json FILE]
 
-In the block-diagonal track basis (mbs.track_basis) a step costs O(NM): the per-step cost should
+In the block-diagonal track basis (mbs.physics.track_basis) a step costs O(NM): the per-step cost should
 grow about linearly with N (the dense window grew as NM^2). Both engines, ballasted track,
 250 km/h, dt = 0.5 ms; Newmark over 10 s, Exudyn over 2 s; best and median of the repeats,
 model building included (simulate), JIT and imports warmed up first.

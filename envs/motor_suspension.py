@@ -91,8 +91,8 @@ import numpy as np
 from gymnasium import spaces
 
 from mbs import Parameters, ParameterError, Scenario, SolverError, simulate
-from mbs.blas import single_thread
-from mbs.irregularity import band_rms, default_class
+from mbs.util.blas import single_thread
+from mbs.excitation.irregularity import band_rms, default_class
 from mbs.simulation import DEFAULT_ENGINE
 
 from .objective import DEFAULT_PENALTY, Objective, available_keys
@@ -220,7 +220,7 @@ def _fast_spectral_metrics(cond: DesignConditions, sc: Scenario, keys):
     """(only ``keys`` of a spectral evaluation (mbs.engines.spectral.evaluate_batch), its
     warnings), or None where the batch path does not give them (comfort indices). The warnings
     are the spectral engine's own (contact-loss probability, discretisation), as in solve()."""
-    from mbs.discretisation import discretisation_warnings
+    from mbs.physics.discretisation import discretisation_warnings
     from mbs.engines import spectral
     from mbs.engines.spectral.api import contact_loss_probability, validity_warnings
     if any(k.endswith(("_sperling_z", "_iso2631_z")) or k == "static_wheel_load" for k in keys):
@@ -257,7 +257,7 @@ def evaluate(design: dict, seed: int = 0, weights=None,
     """
     cond = conditions or DesignConditions(**condition_kwargs)
     obj = make_objective(objective, constraints, constraint_penalty, weights, cond)
-    with single_thread():          # metrics too: see mbs.blas
+    with single_thread():          # metrics too: see mbs.util.blas
         base = baseline_metrics(cond, seed)
         sc = cond.scenario(design, seed)
         m = None
@@ -321,9 +321,9 @@ class MotorSuspensionEnv(gym.Env):
                  preset: str | None = None, params_file=None, **condition_kwargs):
         super().__init__()
         if preset is not None or params_file is not None:
-            # the base vehicle from a preset and parameter files (mbs.paramfiles); ``params``
+            # the base vehicle from a preset and parameter files (mbs.physics.paramfiles); ``params``
             # overrides them, the actions override all
-            from mbs.paramfiles import load
+            from mbs.physics.paramfiles import load
             files = ([params_file] if isinstance(params_file, (str, bytes)) or hasattr(params_file, "__fspath__")
                      else list(params_file or ()))
             loaded = load(preset, files)

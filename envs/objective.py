@@ -193,8 +193,8 @@ def available_keys(conditions) -> list[str]:
         from mbs import simulate
         m = simulate(sc, engine="spectral", progress=False).metrics()
     else:
-        from mbs.results import Result
-        from mbs.vehicle import coords
+        from mbs.analysis.results import Result
+        from mbs.physics.vehicle import coords
         n = len(coords(sc.bending_modes))
         zero = np.zeros((8, n))
         has_wheels = sc.motor != "isolated"

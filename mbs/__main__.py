@@ -1,8 +1,8 @@
 import sys
 
-from .blas import preset_single_thread
+from .util.blas import preset_single_thread
 
-preset_single_thread()             # before numpy is imported (mbs.blas)
+preset_single_thread()             # before numpy is imported (mbs.util.blas)
 
 try:
     from .cli import main

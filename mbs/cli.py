@@ -7,21 +7,21 @@ import json
 import re
 import sys
 
-from .blas import preset_single_thread
+from .util.blas import preset_single_thread
 
-preset_single_thread()   # the `mbs` script: one BLAS thread, set before numpy is imported (mbs.blas)
+preset_single_thread()   # the `mbs` script: one BLAS thread, set before numpy is imported (mbs.util.blas)
 
 import numpy as np  # noqa: E402
 
-from . import irregularity
-from .contact import TREADS
-from .errors import ParameterError, SolverError
-from .model import Scenario
-from .parameters import Parameters, parse_assignments
+from .excitation import irregularity
+from .physics.contact import TREADS
+from .util.errors import ParameterError, SolverError
+from .physics.scenario import Scenario
+from .physics.parameters import Parameters, parse_assignments
 from .simulation import DEFAULT_ENGINE, ENGINES, simulate
-from .slab import SLAB_BASES
-from .track import TRACK_OPTIONS
-from .vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS, carbody_bending_modes
+from .physics.slab import SLAB_BASES
+from .physics.track import TRACK_OPTIONS
+from .physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS, carbody_bending_modes
 
 
 _MOTOR_HELP = ("elastic: the paper's frame-mounted motor on its suspension (Km1, Km2, Cm1, Cm2) "
@@ -247,7 +247,7 @@ def _add_carbody(p):
 
 
 def _add_set(p):
-    from .paramfiles import preset_names
+    from .physics.paramfiles import preset_names
     p.add_argument("--preset", choices=preset_names(), default=None,
                    help="published vehicle to start from (default paper-2020, Table 1); "
                         "`mbs params --preset NAME` lists its values")
@@ -261,7 +261,7 @@ def _add_set(p):
 
 def _loaded(args):
     """Parameters of --preset, --params and --set, with their notes (printed by the caller)."""
-    from .paramfiles import load
+    from .physics.paramfiles import load
     overrides = parse_assignments(args.set)
     if getattr(args, "eccentricity", None) is not None:
         overrides["e"] = args.eccentricity
@@ -390,7 +390,7 @@ def _simulate(args) -> int:
     progress = False if args.quiet else None
     if args.exudyn_sensors is not None or args.exudyn_solution is not None:
         _check_output("--exudyn-solution", args.exudyn_solution, ())
-        from .blas import single_thread
+        from .util.blas import single_thread
         from .engines.exudyn import build_system
         with single_thread():
             system = build_system(sc)
@@ -419,7 +419,7 @@ def _modes(args) -> int:
     _check_output("--plot", args.plot, (".png", ".pdf", ".svg"))
     if args.plot_modes < 1:
         raise ParameterError(f"--plot-modes must be at least 1, got {args.plot_modes}")
-    from .modes import modal_table, plot_modes
+    from .analysis.modes import modal_table, plot_modes
     table = modal_table(_params(args), args.motor, args.tread, _carbody_modes(args))
     print("undamped eigenfrequencies [Hz]: " + ", ".join(f"{f:.3f}" for f in table["undamped_frequencies_hz"]))
     print(f"{'#':>3} {'f_n [Hz]':>10} {'f_d [Hz]':>10} {'zeta':>8} {'fore-aft':>14}  label")
@@ -429,7 +429,7 @@ def _modes(args) -> int:
     for m in table["overdamped"]:
         print(f"overdamped: decay rate {m['decay_rate_per_s']:.2f} 1/s  {m['label']}")
     if args.track != "rigid":
-        from .modes import on_track_modes
+        from .analysis.modes import on_track_modes
         on = on_track_modes(_params(args), args.motor, args.tread,
                             _carbody_modes(args), args.track,
                             args.slab_base)
@@ -440,7 +440,7 @@ def _modes(args) -> int:
         for i, m in enumerate([m for m in on if not m["overdamped"]], 1):
             print(f"{i:3d} {m['frequency_hz']:10.3f} {m['damped_frequency_hz']:10.3f} "
                   f"{m['damping_ratio']:8.4f} {m['track_share']:6.2f}  {m['label']}")
-    from .fileio import atomic_write
+    from .util.fileio import atomic_write
 
     def write_json(path):
         with atomic_write(path, "w") as f:
@@ -478,7 +478,7 @@ def _irregularity(args) -> int:
     what = (f"{args.spectrum} track irregularity, seed {args.seed}, wavelengths "
             f"{band[0]:g}-{band[1]:g} m")
 
-    from .fileio import atomic_path, atomic_write
+    from .util.fileio import atomic_path, atomic_write
 
     def write(path):
         if path.lower().endswith(".npz"):
@@ -499,7 +499,7 @@ def _irregularity(args) -> int:
 
 def _animate(args) -> int:
     _check_output("--out", args.out, (".gif", ".mp4"))
-    from .animate import animate
+    from .analysis.animate import animate
     factor = animate(args.npz, args.out, exaggeration=args.exaggeration, fps=args.fps,
                      slowdown=args.slowdown, start=args.start, length=args.length)
     print(f"wrote {args.out} (displacements x {factor:g})", file=sys.stderr)
@@ -521,7 +521,7 @@ def _cache(args) -> int:
 
 def _params_command(args) -> int:
     _check_output("--export", args.export, (".toml",))
-    from .paramfiles import export_toml, table
+    from .physics.paramfiles import export_toml, table
     loaded = _loaded(args)
     for w in loaded.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -537,7 +537,7 @@ def _params_command(args) -> int:
 def _compare(args) -> int:
     _check_output("--json", args.json, ())
     _check_output("--plot", args.plot, (".png", ".pdf", ".svg"))
-    from . import compare
+    from .analysis import compare
     c = compare.compare(args.measured, args.run, args.signal, args.band, args.discard)
     print(compare.summary(c))
     writers = [(p, w) for p, w in ((args.json, lambda path: compare.to_json(c, path)),

@@ -1,7 +1,7 @@
 """Shock load cases of the motor suspension (time-domain engines only): a design over a standard
 wheel flat and over a dipped joint, with the peak hanger forces and motor accelerations.
 
-* ``flat``: a fresh (sharp) 40 mm wheel flat on wheelset 1 (mbs.defects) over FLAT_REVOLUTIONS
+* ``flat``: a fresh (sharp) 40 mm wheel flat on wheelset 1 (mbs.excitation.defects) over FLAT_REVOLUTIONS
   revolutions of the wheel (an impact once per revolution, the first half a revolution after
   the start): the frame and the motor need several impacts to build up their response.
 * ``joint``: a V-shaped dipped joint of depth 5 mm and length 2 m (flanks 1 m, total dip angle
@@ -10,7 +10,7 @@ wheel flat and over a dipped joint, with the peak hanger forces and motor accele
 
 Both on the ballasted track with no random profile and the rotor unbalance off, so what the
 outputs measure is the defect's response alone, from the static equilibrium (no start
-transient). The forces are dynamic, about the static preload (mbs.motor_health). Default time
+transient). The forces are dynamic, about the static preload (mbs.analysis.motor_health). Default time
 step 0.1 ms: an impact needs ~10 steps across the flat (docs/excitations.md); ``convergence``
 reruns at half the step and reports the relative change of every output.
 
@@ -27,9 +27,9 @@ import math
 
 import numpy as np
 
-from .errors import ParameterError
-from .model import Scenario, wheel_offsets
-from .parameters import Parameters
+from .util.errors import ParameterError
+from .physics.scenario import Scenario, wheel_offsets
+from .physics.parameters import Parameters
 
 CASES = ("flat", "joint")
 FLAT_LENGTH = 0.04          # m, chord of the fresh flat, on wheelset 1

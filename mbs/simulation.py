@@ -8,16 +8,15 @@ from __future__ import annotations
 
 import time
 
-from .blas import single_thread
-from .compile_notice import compile_notice
-from .discretisation import discretisation_warnings
-from .errors import ParameterError
-from .model import Scenario, build
-from .results import Result
+from .util.blas import single_thread
+from .util.compile_notice import compile_notice
+from .util.errors import ParameterError
+from .util.progress import PROGRESS_MIN_STEPS
+from .physics.scenario import Scenario, build
+from .analysis.results import Result, make_result  # noqa: F401  (make_result: re-exported)
 
 ENGINES = ("newmark", "exudyn", "spectral")
 DEFAULT_ENGINE = "exudyn"  # the multibody engine; Newmark is its independent cross-check
-PROGRESS_MIN_STEPS = 5000  # shorter runs show no progress bar by default
 
 
 def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,
@@ -56,23 +55,6 @@ def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,
             q, qd, qdd, P, zr = exudyn.solve(model, progress=progress,
                                              newton=newton or "accelerated")
         return make_result(model, engine, q, qd, qdd, P, zr, start)
-
-
-def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
-    """The Result of an engine's histories in the model's vehicle coordinates q (start: the
-    perf_counter time the run started, for the wall time)."""
-    scenario = model.scenario
-    T = model.vehicle.T
-    x, v, a = (q - model.q_ref) @ T.T, qd @ T.T, qdd @ T.T
-    has_wheels = model.has_contact
-    return Result(
-        inputs=scenario.inputs(), engine=engine, t=model.t, x=x, v=v, a=a,
-        P=P if has_wheels else None, zr=zr if has_wheels else None,
-        zv=model.zv if has_wheels else None,
-        static_wheel_load=model.P0 if has_wheels else None,
-        discard=scenario.discard, wall_time_s=time.perf_counter() - start,
-        coords=model.vehicle.coords, warnings=discretisation_warnings(scenario, engine),
-    )
 
 
 def memory_estimate(sc: Scenario) -> int:

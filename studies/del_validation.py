@@ -8,7 +8,7 @@ For each of DESIGNS (Km1, Km2, Cm1, Cm2 spanning soft, Table 1, stiff, damped an
 track: the DEL of the Km1 and Km2 hanger forces of motors 1 and 2 (m = 5 and m = 3, 1 cycle per
 second) by
 
-* ``dirlik``: the spectral engine (mbs.fatigue, Dirlik on the force PSD plus its harmonic lines);
+* ``dirlik``: the spectral engine (mbs.analysis.fatigue, Dirlik on the force PSD plus its harmonic lines);
 * ``rainflow_linear``: rainflow counting of the spectral engine's own response synthesised in time
   for the irregularity seed (``spectral.paired_signals``): the same linear model, so the
   difference is Dirlik's method (and the finite record) alone;
@@ -29,7 +29,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mbs import Parameters, Scenario, simulate
-from mbs import fatigue
+from mbs.analysis import fatigue
 from mbs.engines import spectral
 from studies.report import markdown_table
 

@@ -7,7 +7,7 @@ Fig. 2's conditions as studies/reproduce_paper.py runs them: 200 km/h, German hi
 track, elastic motors. Cases: the rigid car body (the paper's model), the flexible one with the
 default 2 bending modes (first bending 10 Hz), with 4 and 6 modes, and a softer body (first bending
 8 Hz, EIc x 0.64) to show the sensitivity. For each, the vertical floor acceleration at the car
-body centre and above bogies 1 and 2 (x = 0, +Lc, -Lc; mbs.vehicle.carbody_point_weights):
+body centre and above bogies 1 and 2 (x = 0, +Lc, -Lc; mbs.physics.vehicle.carbody_point_weights):
 maximum and RMS, mean and standard deviation over the seeds, beside the paper's 1.429 m/s²
 (simulated) and 1.479 m/s² (measured) maxima. Writes results.json, summary.md and psd.png (floor
 acceleration PSD, Welch, averaged over the seeds, with the spectral engine's expected PSD at the

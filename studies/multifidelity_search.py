@@ -93,7 +93,7 @@ def main(argv=None):
                     help="parameter file(s) for the base vehicle (as `mbs simulate --params`)")
     args = ap.parse_args(argv)
     from mbs import ParameterError, Parameters
-    from mbs.paramfiles import load
+    from mbs.physics.paramfiles import load
     try:
         base = load(args.preset, args.params).params
     except ParameterError as exc:

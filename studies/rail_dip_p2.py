@@ -2,7 +2,7 @@
 
     python -m studies.rail_dip_p2 --out docs/excitations
 
-Each case runs the Newmark engine over one rail dip (``mbs.defects``: a cosine dip, or a
+Each case runs the Newmark engine over one rail dip (``mbs.excitation.defects``: a cosine dip, or a
 V-shaped dipped joint) on the ballasted track, smooth otherwise (irregularity none, rotor unbalance off), and once without the dip. The
 dip's effect on wheel 1 is the difference of the two wheel-force histories (this removes the
 sleeper-passing ripple, which is there with or without the dip); P1 is its largest value, P2 the
@@ -37,7 +37,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mbs import Scenario, simulate
-from mbs.contact import contact_constant, linearised_stiffness
+from mbs.physics.contact import contact_constant, linearised_stiffness
 from mbs.engines import spectral
 from studies.report import markdown_table
 

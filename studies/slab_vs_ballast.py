@@ -3,7 +3,7 @@ the slab model's own checks (spectral ensemble, convergence).
 
     python -m studies.slab_vs_ballast --out docs/slab [--seeds 4] [--ensemble 24] [--quick]
 
-Tracks: the ballasted track of Zhai, Wang & Lin (2004) and the CRTS II slab track (mbs.slab,
+Tracks: the ballasted track of Zhai, Wang & Lin (2004) and the CRTS II slab track (mbs.physics.slab,
 defaults from Shock and Vibration 2019, article 1212069, Table 2; docs/slab.md). Vehicle: the
 paper's (Table 1, elastic motors, rotor unbalance). Newmark engine, dt = 0.5 ms.
 

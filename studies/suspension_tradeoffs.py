@@ -40,7 +40,7 @@ from envs.motor_suspension import DEFAULT_BOUNDS, SIGMA_METRICS, DesignCondition
 from envs.objective import Objective, score_arrays
 from mbs import Parameters, shock, simulate
 from mbs.engines import spectral
-from mbs.parameters import GRAVITY
+from mbs.physics.parameters import GRAVITY
 from studies.report import markdown_table
 
 SYMBOLS = ("Km1", "Km2", "Cm1", "Cm2")
@@ -160,7 +160,7 @@ def den_hartog(p: Parameters) -> dict:
     of the two motors of a frame against the frame's bounce and pitch as single-degree-of-
     freedom primaries on the primary and secondary springs (wheelsets and car body held), the
     motor's bounce decoupled from its pitch (Km1 L1 = Km2 L2). The frame's modes in the full
-    model are (super)critically damped by Cpz (mbs.modes), so the tuning has little to act on."""
+    model are (super)critically damped by Cpz (mbs.analysis.modes), so the tuning has little to act on."""
     d = p.motor_offset
     out = {}
     for mode, (k_p, m_p, mu) in {

@@ -85,7 +85,7 @@ def run_case(case: dict) -> dict:
 
 
 def package_version() -> str:
-    from mbs.kernel_cache import package_version as version
+    from mbs.util.kernel_cache import package_version as version
     return version()
 
 
@@ -95,7 +95,7 @@ class StoreError(RuntimeError):
 
 def prune_store(path, keep) -> int:
     """Rewrite the store with only the records whose key is in ``keep``; returns how many went."""
-    from mbs.fileio import atomic_write
+    from mbs.util.fileio import atomic_write
     p = Path(path)
     if not p.exists():
         return 0
@@ -451,11 +451,11 @@ def check_cases(cases: list[dict]) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from mbs.contact import TREADS
-    from mbs.irregularity import IRREGULARITY_OPTIONS
+    from mbs.physics.contact import TREADS
+    from mbs.excitation.irregularity import IRREGULARITY_OPTIONS
     from mbs.simulation import ENGINES
-    from mbs.track import TRACK_OPTIONS
-    from mbs.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS
+    from mbs.physics.track import TRACK_OPTIONS
+    from mbs.physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS
 
     class Formatter(argparse.ArgumentDefaultsHelpFormatter):
         def _get_help_string(self, action):      # no "(default: None)" where there is none
@@ -507,7 +507,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def base_case(args) -> dict:
     """The case every grid point starts from: the given scenario options only."""
-    from mbs.parameters import parse_assignments
+    from mbs.physics.parameters import parse_assignments
     base = {"speed_kmh": args.speed, "duration": args.duration, "seed": args.seed, "engine": args.engine}
     for name in ("dt", "track", "irregularity", "irregularity_scale", "motor", "tread", "carbody",
                  "carbody_modes", "rotor_speed", "discard"):

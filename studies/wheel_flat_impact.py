@@ -1,4 +1,4 @@
-"""Impact force of a wheel flat against speed, fresh (sharp) and worn (rounded) (``mbs.defects``).
+"""Impact force of a wheel flat against speed, fresh (sharp) and worn (rounded) (``mbs.excitation.defects``).
 
     python -m studies.wheel_flat_impact --out docs/excitations
 
@@ -20,7 +20,7 @@ import os
 from tqdm import tqdm
 
 from mbs import Scenario, simulate
-from mbs.defects import flat_depth
+from mbs.excitation.defects import flat_depth
 from studies.report import markdown_table
 
 IMPACTS = 3

@@ -19,7 +19,7 @@ def test_animate_gif_from_a_newmark_run(tmp_path, capsys):
     assert im.n_frames == 5 and im.size[0] > 500
     assert "displacements x" in capsys.readouterr().err
     # a stated factor is used as given
-    from mbs.animate import animate
+    from mbs.analysis.animate import animate
     assert animate(npz, tmp_path / "b.gif", exaggeration=200.0, fps=2, slowdown=1, length=0.05) == 200.0
 
 

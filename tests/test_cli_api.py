@@ -61,7 +61,7 @@ def test_modes_cli(tmp_path):
 
 def test_modes_match_single_dof_estimates():
     """Isolated motor bounce: sqrt((Km1 + Km2 + Kmb) / Mm) up to the pitch coupling."""
-    from mbs.modes import eigen_analysis
+    from mbs.analysis.modes import eigen_analysis
     p = Parameters().replace(L1=0.4, L2=0.4)  # symmetric supports decouple bounce and pitch
     modes = eigen_analysis(p, "isolated")
     bounce = [m for m in modes if "bounce" in m["label"]]

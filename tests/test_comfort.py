@@ -1,11 +1,11 @@
-"""Ride comfort indices (mbs.comfort) against their closed forms and the standard's tables."""
+"""Ride comfort indices (mbs.analysis.comfort) against their closed forms and the standard's tables."""
 import math
 
 import numpy as np
 import pytest
 
-from mbs import comfort
-from mbs.errors import ParameterError
+from mbs.analysis import comfort
+from mbs.util.errors import ParameterError
 
 FS = 200.0
 

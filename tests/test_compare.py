@@ -7,7 +7,7 @@ import scipy.signal
 
 from mbs import ParameterError, Scenario, simulate
 from mbs.cli import main
-from mbs.compare import compare
+from mbs.analysis.compare import compare
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mbs import Scenario, simulate
-from mbs.model import DEFAULT_MODES_PER_SLEEPER, DEFAULT_SLEEPERS
+from mbs.physics.scenario import DEFAULT_MODES_PER_SLEEPER, DEFAULT_SLEEPERS
 
 
 def sleeper_force_amplitude(sc):

@@ -13,7 +13,7 @@ import pytest
 from mbs import Parameters, ParameterError, Scenario, build, simulate
 from mbs.cli import main
 from mbs.engines import spectral
-from mbs.model import wheel_offsets
+from mbs.physics.scenario import wheel_offsets
 
 R = 0.4575          # default wheel radius (m)
 QUIET = dict(irregularity="none", rotor_speed=0.0)

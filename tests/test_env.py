@@ -42,7 +42,7 @@ def test_reward_is_formula_of_direct_simulations():
     assert reward == pytest.approx(-(1.0 * s[0] + 0.5 * s[1] + 2.0 * s[2]), rel=1e-12)
     assert info["metrics"]["motor1_z_acc_rms"] == pytest.approx(m["motor1_z_acc_rms"], rel=1e-12)
     # high interference below 250 km/h: its RMS over 1-80 m, mm (by quadrature of the PSD)
-    from mbs.irregularity import band_rms
+    from mbs.excitation.irregularity import band_rms
     assert obs[0] == pytest.approx(200 / 350)
     assert obs[1] == pytest.approx(1e3 * band_rms("german-high", (1.0, 80.0)), rel=1e-6)
 
@@ -170,7 +170,7 @@ def test_env_conditions_beyond_the_paper():
     """FRA spectra, the amplitude scale, the flexible car body and a polygonised wheel as design
     conditions: the observation's track quality follows the spectrum and the scale, and the
     objective is finite (spectral engine: fast, noise-free)."""
-    from mbs.irregularity import band_rms
+    from mbs.excitation.irregularity import band_rms
     env = gym.make("MotorSuspension-v0", engine="spectral", irregularity="fra-5",
                    irregularity_scale=0.5, carbody="flexible", wheel_polygons=((1, 20, 3e-5),))
     obs, _ = env.reset(seed=0)

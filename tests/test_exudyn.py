@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from mbs import Parameters, Scenario, SolverError, simulate
-from mbs.model import build
+from mbs.physics.scenario import build
 
 exu = pytest.importorskip("exudyn")
 from mbs.engines import exudyn as exudyn_engine  # noqa: E402
@@ -313,7 +313,7 @@ def _contact_system(seed=0, wsign=1.0):
     """A small linear system with four Hertz contacts as the update sees it: J0 (N/m),
     A = d delta / d q (wsign on 4 wheel coordinates, -Z on 4 rail coordinates), compressions at
     the static one. beta h^2 k_t H is about 1.4, as on the ballasted track."""
-    from mbs import contact
+    from mbs.physics import contact
     rng = np.random.default_rng(seed)
     n = 12
     B = rng.normal(size=(n, n))
@@ -338,7 +338,7 @@ def test_contact_update_is_exact_for_small_and_large_residuals(size, wsign):
     J0 d - A^T [P(delta - A d) - P(delta)] = r, for a residual at roundoff level (at rest: the
     small-change case, answered by Woodbury) and a large one, with the wheel coordinate pointing
     down (the model's z) or up (Exudyn's y)."""
-    from mbs import contact
+    from mbs.physics import contact
     from mbs.engines.exudyn import newton as kn
     J0, A, X, H, Z, wheel, ws, rail, G, q, tol = _contact_system(wsign=wsign)
     kt = contact.hertz_stiffnesses(A @ q, G)
@@ -377,7 +377,7 @@ def test_absolute_tolerance_is_the_residual_resolution():
     """At rest the absolute test decides; 1e-10 N lies below what double precision resolves
     (one representable step of a wheel coordinate changes its contact force by more), the
     engine's floor covers that jump and stays below 1e-12 of the static wheel load."""
-    from mbs import contact
+    from mbs.physics import contact
     model = build(Scenario(speed_kmh=0.0, duration=0.01))
     rho = exudyn_engine.residual_resolution(model)
     zw = model.vehicle.wheel @ model.q0

@@ -1,4 +1,4 @@
-"""Damage-equivalent loads (mbs.fatigue): rainflow against hand counts, Dirlik against rainflow,
+"""Damage-equivalent loads (mbs.analysis.fatigue): rainflow against hand counts, Dirlik against rainflow,
 the hanger DEL keys of the engines, the static sag."""
 import math
 
@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import scipy.signal as ss
 
-from mbs import Parameters, Scenario, fatigue, simulate
+from mbs import Parameters, Scenario, simulate
+from mbs.analysis import fatigue
 from mbs.engines import spectral
-from mbs.errors import ParameterError
-from mbs.parameters import GRAVITY
+from mbs.util.errors import ParameterError
+from mbs.physics.parameters import GRAVITY
 
 
 def test_rainflow_del_of_the_astm_example():

@@ -1,4 +1,4 @@
-"""Flexible car body (free-free Euler-Bernoulli beam, mbs.carbody) against what it did not compute
+"""Flexible car body (free-free Euler-Bernoulli beam, mbs.physics.carbody) against what it did not compute
 itself: the tabulated free-free roots and frequency formula, the beam's Rayleigh quotient and
 orthogonality by quadrature, the other time-domain engine, the spectral engine, the rigid model
 (as EIc grows), and a first-order estimate of the bending frequencies on the suspension.
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from mbs import ParameterError, Parameters, Scenario, simulate
-from mbs import carbody
+from mbs.physics import carbody
 from mbs.engines import spectral
-from mbs.modes import modal_table
-from mbs.vehicle import COORDS, build_vehicle, carbody_point_weights, coords
+from mbs.analysis.modes import modal_table
+from mbs.physics.vehicle import COORDS, build_vehicle, carbody_point_weights, coords
 
 BETA_L = {1: 4.7300, 2: 7.8532}      # free-free roots of cos(bL) cosh(bL) = 1, as tabulated
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from mbs import Parameters, Scenario, simulate
-from mbs.contact import contact_constant, linearised_stiffness
-from mbs.vehicle import IDX, build_vehicle
+from mbs.physics.contact import contact_constant, linearised_stiffness
+from mbs.physics.vehicle import IDX, build_vehicle
 
 
 def frf_acceleration(p, motor, omega_eval):

@@ -6,10 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from mbs import Parameters, Scenario, comfort, safety, simulate
+from mbs import Parameters, Scenario, simulate
+from mbs.analysis import comfort, safety
 from mbs.engines import spectral
-from mbs.errors import ParameterError
-from mbs.vehicle import IDX, connectors
+from mbs.util.errors import ParameterError
+from mbs.physics.vehicle import IDX, connectors
 
 NEW_KEYS = ([f"carbody_bogie{j}_z_acc_{s}" for j in (1, 2) for s in ("rms", "max")]
             + [f"{p}_{k}" for p in ("carbody", "carbody_bogie1", "carbody_bogie2")

@@ -4,7 +4,7 @@ import scipy.signal
 
 from mbs import ParameterError, Scenario
 from mbs.cli import main
-from mbs.irregularity import DX, band_rms, default_class, psd, sample
+from mbs.excitation.irregularity import DX, band_rms, default_class, psd, sample
 
 
 ALL_SPECTRA = ["german-low", "german-high"] + [f"fra-{c}" for c in range(1, 7)]
@@ -97,7 +97,7 @@ def test_interpolation_matches_the_harmonic_sum(shortest):
     # the continuous profile is the sum of its spectral lines (irregularity.lines); the Hermite
     # interpolation between grid points must be as close to it as a cubic spline is
     from scipy.interpolate import CubicSpline
-    from mbs.irregularity import PROFILE_START, Profile, lines
+    from mbs.excitation.irregularity import PROFILE_START, Profile, lines
     prof = sample("german-high", 500.0, seed=4, wavelengths=(shortest, 80.0))
     omega, c = lines("german-high", 500.0, seed=4, wavelengths=(shortest, 80.0))
     keep = np.abs(c) > 0

@@ -3,7 +3,7 @@
 numba itself checks only the file of the function it compiled, so ``newmark._march``, which
 inlines ``contact.hertz_force``, would be loaded from its cache after contact.py changed. The
 package therefore caches its kernels in a folder named after a hash of all its numba-using
-sources and its version (mbs/kernel_cache.py). Tested here on a copy of the package.
+sources and its version (mbs/util/kernel_cache.py). Tested here on a copy of the package.
 """
 import os
 import re
@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 import mbs
-from mbs import kernel_cache
+from mbs.util import kernel_cache
 
 PKG = Path(mbs.__file__).resolve().parent
 
@@ -42,7 +42,7 @@ def test_key_changes_with_any_kernel_source_and_not_with_other_files(tmp_path):
     assert {"contact.py", "newmark.py", "track_basis.py", "rail.py", "receptance.py"} <= names
     k0 = kernel_cache.source_key(root, "1")
     assert kernel_cache.source_key(root, "2") != k0            # the package version
-    contact = root / "contact.py"
+    contact = root / "physics" / "contact.py"
     contact.write_text(contact.read_text().replace("x * np.sqrt(x)", "x * np.sqrt(x) * 1.0"))
     k1 = kernel_cache.source_key(root, "1")
     assert k1 != k0
@@ -101,7 +101,7 @@ def test_changed_inlined_helper_is_used_with_a_warm_cache(tmp_path):
     folder0, err0 = run()
     assert err0 < 1e-9
     assert any(Path(folder0).rglob("*.nbi"))          # the cache is warm
-    contact = root / "mbs" / "contact.py"
+    contact = root / "mbs" / "physics" / "contact.py"
     src = contact.read_text()
     src2 = src.replace("return x * np.sqrt(x)", "return 2.0 * x * np.sqrt(x)").replace(
         "return 1.5 * np.sqrt(delta / G) / G", "return 3.0 * np.sqrt(delta / G) / G")

@@ -5,7 +5,7 @@ import pytest
 
 from mbs import ParameterError, Parameters, Scenario, build, simulate
 from mbs.cli import main
-from mbs.measured import read
+from mbs.excitation.measured import read
 
 
 def _csv(path, x, z, header="x_m,z_m"):
@@ -22,7 +22,7 @@ def _irr_file(tmp_path, start=-30.0, length=200.0, dx=0.05, spectrum="german-low
 
 
 def test_reads_what_mbs_irregularity_writes_with_its_sign(tmp_path):
-    from mbs.irregularity import sample
+    from mbs.excitation.irregularity import sample
     f = _irr_file(tmp_path)
     prof = read(f)
     ref = sample("german-low", 300.0, seed=4)          # positive = rail lower, as the model's z_v

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from mbs import Parameters, Scenario, build, simulate
-from mbs.track import build_track, _shift_matrix
-from mbs.vehicle import COORDS, IDX, build_vehicle
+from mbs.physics.track import build_track, _shift_matrix
+from mbs.physics.vehicle import COORDS, IDX, build_vehicle
 
 
 @pytest.mark.parametrize("motor", ["elastic", "lumped", "isolated"])

@@ -7,7 +7,7 @@ import pytest
 
 from mbs import ParameterError, Parameters, Scenario
 from mbs.cli import main
-from mbs.paramfiles import PRESETS_DIR, export_toml, load, preset_names, read_file
+from mbs.physics.paramfiles import PRESETS_DIR, export_toml, load, preset_names, read_file
 
 
 def _write(tmp_path, name, text):
@@ -45,7 +45,7 @@ def test_paper_preset_is_the_default_and_shipped_as_package_data():
     assert "paper-2020" in preset_names() and len(preset_names()) >= 3
     assert load("paper-2020").params == Parameters()
     pyproject = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())
-    assert "presets/*.toml" in pyproject["tool"]["setuptools"]["package-data"]["mbs"]
+    assert "presets/*.toml" in pyproject["tool"]["setuptools"]["package-data"]["mbs.physics"]
     for name in preset_names():
         text = (PRESETS_DIR / f"{name}.toml").read_text()
         assert "ource" in text                       # every preset cites its source

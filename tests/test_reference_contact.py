@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from mbs import Scenario, build
-from mbs import contact
+from mbs.physics import contact
 
 R = 0.4575
 

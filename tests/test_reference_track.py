@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from mbs import Parameters, Scenario, build
-from mbs.track import build_track
+from mbs.physics.track import build_track
 
 P = Parameters()
 

@@ -2,7 +2,7 @@
 
 Nothing here uses the project's connectors, reduction matrices or stamping: the equations of
 motion are typed below from the paper (Eqs. 1-18 of the reference paper on frame-mounted traction
-motors), as generalised forces F(x, xdot) over the 18 coordinates of mbs.vehicle.COORDS, and
+motors), as generalised forces F(x, xdot) over the 18 coordinates of mbs.physics.vehicle.COORDS, and
 every column of K and C is read off as K e_j = -F(e_j, 0), C e_j = -F(0, e_j). The car body's
 bending modes come from the free-free beam written here (Blevins' roots, the textbook shape).
 
@@ -17,7 +17,7 @@ equations"):
   the bearing force by K_m2; it is a separate term.
 * Eq. (15): K_mb(z_m3 - z_w1); motor 3 sits on wheelset 3: K_mb(z_m3 - z_w3).
 * Eqs. (7)-(10): K_H(z_w - z_v) beside the Hertz force P(t) would count the contact twice; the
-  contact is not part of the vehicle's K (mbs.contact), and neither is P0 (gravity is a load).
+  contact is not part of the vehicle's K (mbs.physics.contact), and neither is P0 (gravity is a load).
 """
 import math
 
@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 
 from mbs import Parameters, Scenario, build
-from mbs.parameters import GRAVITY
-from mbs.vehicle import COORDS, build_vehicle
+from mbs.physics.parameters import GRAVITY
+from mbs.physics.vehicle import COORDS, build_vehicle
 
 P = Parameters()
 

@@ -11,7 +11,7 @@ import pytest
 
 from mbs import ParameterError, Scenario
 from mbs.engines.spectral import receptance as rc
-from mbs.fileio import atomic_write, read_or_none
+from mbs.util.fileio import atomic_write, read_or_none
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -118,7 +118,7 @@ def test_empty_mbs_cache_is_the_default_folder(monkeypatch):
 def test_a_read_only_cache_says_so_once(cache, monkeypatch, capsys):
     folder, calls = cache
     monkeypatch.setattr(rc, "_save", lambda *a: (_ for _ in ()).throw(PermissionError("read-only")))
-    from mbs import fileio
+    from mbs.util import fileio
     monkeypatch.setattr(fileio, "_WARNED", set())
     rc.track_receptance(Scenario(speed_kmh=100.0), 600.0)
     rc.track_receptance(Scenario(speed_kmh=110.0), 600.0)
@@ -381,7 +381,7 @@ def test_env_info_carries_the_validity_flag():
 
 
 def test_coarse_discretisation_warns_naming_outputs_and_what_to_use():
-    from mbs.discretisation import discretisation_warnings as dw
+    from mbs.physics.discretisation import discretisation_warnings as dw
     assert dw(Scenario(), "newmark") == [] and dw(Scenario(), "spectral") == []
     (w,) = dw(Scenario(n_sleepers=37), "spectral")
     assert "wheel-rail forces" in w and "--sleepers 60" in w

@@ -124,8 +124,8 @@ def test_modal_table_undamped_frequencies_and_overdamped_modes(tmp_path):
     M^-1 K' with K' = K + kH W^T W); overdamped modes apart, with decay rates, not frequencies."""
     import json
     import numpy as np
-    from mbs.contact import contact_constant, linearised_stiffness
-    from mbs.vehicle import build_vehicle
+    from mbs.physics.contact import contact_constant, linearised_stiffness
+    from mbs.physics.vehicle import build_vehicle
     out = tmp_path / "modes.json"
     r = run("modes", "--json", str(out))
     assert r.returncode == 0, r.stderr
@@ -166,8 +166,8 @@ def test_modes_split_by_fore_aft_symmetry(motor):
     import numpy as np
     import scipy.linalg
 
-    from mbs.modes import _system, eigen_analysis
-    from mbs.vehicle import mirror
+    from mbs.analysis.modes import _system, eigen_analysis
+    from mbs.physics.vehicle import mirror
     modes = eigen_analysis(motor=motor)
     veh, K = _system(None, motor, "worn")
     R = mirror(veh.names)

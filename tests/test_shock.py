@@ -3,7 +3,7 @@ peak outputs, and the spectral engine refused."""
 import pytest
 
 from mbs import Parameters, shock
-from mbs.errors import ParameterError
+from mbs.util.errors import ParameterError
 
 
 def test_cases_are_the_stated_defects():

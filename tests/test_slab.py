@@ -1,4 +1,4 @@
-"""Slab track (mbs.slab): the window against references it does not share code with.
+"""Slab track (mbs.physics.slab): the window against references it does not share code with.
 
 * its block structure against the dense window and dense solves;
 * the static rail deflection under the vehicle's four wheel loads against the closed-form
@@ -18,10 +18,10 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from mbs import Parameters, ParameterError, Scenario, simulate
-from mbs.blas import single_thread
-from mbs.model import build
-from mbs.slab import build_slab
-from mbs.track_basis import apply_inverse, rail_flexibility
+from mbs.util.blas import single_thread
+from mbs.physics.scenario import build
+from mbs.physics.slab import build_slab
+from mbs.physics.track_basis import apply_inverse, rail_flexibility
 
 P = Parameters()
 DT, BETA, GAMMA = 5e-4, 0.25, 0.5
@@ -347,7 +347,7 @@ def test_modes_standing_on_slab_track():
     """`mbs modes --track slab`: the vehicle's own modes as on the rigid track, plus the
     wheelsets bouncing on the track (P2 modes, 60.6-63.4 Hz on slab; 42.6-44.6 Hz on the
     ballasted track, not run here)."""
-    from mbs.modes import eigen_analysis, on_track_modes
+    from mbs.analysis.modes import eigen_analysis, on_track_modes
     on = [m for m in on_track_modes(track="slab") if not m["overdamped"]]
     rigid = [m for m in eigen_analysis() if not m["overdamped"]]
     f_on = lambda key: [m["frequency_hz"] for m in on if key in m["label"]]

@@ -13,7 +13,7 @@ import pytest
 
 from mbs import Parameters, Scenario, simulate
 from mbs.engines import spectral
-from mbs.model import build
+from mbs.physics.scenario import build
 
 from test_frequency_domain import frf_acceleration
 
@@ -34,7 +34,7 @@ def test_unbalance_only_equals_the_frf(motor, omega):
     res = spectral.solve(Scenario(params=p, track="rigid", irregularity="none", motor=motor,
                                   rotor_speed=omega))
     expect = frf_acceleration(p, motor, omega) * omega**2
-    from mbs.vehicle import IDX
+    from mbs.physics.vehicle import IDX
     for coord, name in [("zm1", "motor1_z_acc"), ("bm1", "motor1_pitch_acc"),
                         ("zt1", "frame1_z_acc"), ("zc", "carbody_z_acc")]:
         ref = expect[IDX[coord]]

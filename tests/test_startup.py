@@ -6,7 +6,7 @@ import sys
 
 import numba
 
-from mbs.compile_notice import compile_notice
+from mbs.util.compile_notice import compile_notice
 
 
 def test_compile_notice_only_when_numba_compiles():
@@ -28,8 +28,8 @@ def test_compile_notice_only_when_numba_compiles():
 def test_cli_sets_one_blas_thread_before_numpy_and_keeps_a_users_choice():
     # as `python -m mbs` (the package presets before numba loads numpy), probed without a run
     code = ("import sys; sys.orig_argv = [sys.executable, '-m', 'mbs'];"
-            "import mbs.cli, mbs.blas, threadpoolctl;"
-            "print(mbs.blas._preset, max(i['num_threads'] for i in threadpoolctl.threadpool_info()"
+            "import mbs.cli, mbs.util.blas, threadpoolctl;"
+            "print(mbs.util.blas._preset, max(i['num_threads'] for i in threadpoolctl.threadpool_info()"
             " if i['user_api'] == 'blas'))")
     env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
     env["PYTHONPATH"] = os.getcwd()

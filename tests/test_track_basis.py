@@ -1,14 +1,14 @@
-"""The track window's block-diagonal basis (mbs.track_basis) against the physical window.
+"""The track window's block-diagonal basis (mbs.physics.track_basis) against the physical window.
 
-Everything is checked against dense matrices built from ``mbs.track.build_track`` and dense
+Everything is checked against dense matrices built from ``mbs.physics.track.build_track`` and dense
 numpy solves, not against the basis' own algebra.
 """
 import numpy as np
 import pytest
 
 from mbs import Parameters
-from mbs.track import build_track
-from mbs.track_basis import (apply_inverse, apply_inverse_rail, block_of_mode, dst2_matrix,
+from mbs.physics.track import build_track
+from mbs.physics.track_basis import (apply_inverse, apply_inverse_rail, block_of_mode, dst2_matrix,
                              newmark_predict, rail_flexibility, shift_structured)
 
 SIZES = [(60, 180), (40, 100), (80, 240), (7, 30), (60, 1), (20, 47)]

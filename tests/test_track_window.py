@@ -2,7 +2,7 @@
 import numpy as np
 
 from mbs import Scenario, simulate
-from mbs.model import DEFAULT_SLEEPERS
+from mbs.physics.scenario import DEFAULT_SLEEPERS
 
 
 def nrms(a, b):

@@ -1,1 +1,4 @@
-"""Engines: independent ways to integrate the same coupled model (mbs.model.CoupledModel)."""
+"""Engines: independent ways to solve the same coupled model (mbs.physics.scenario.CoupledModel):
+``exudyn`` (the multibody engine), ``newmark`` (the in-house cross-check) and ``spectral`` (the
+linearised model's ensemble RMS). They import mbs.util, excitation, physics and analysis (to
+build their Results), never mbs.simulation, the command line or the env."""

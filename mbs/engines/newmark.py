@@ -17,12 +17,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ..contact import solve_compressions
-from ..errors import SolverError
-from ..model import CoupledModel
-from ..progress import progress_bar
-from ..track import rail_modes
-from ..track_basis import (FAST, TrackInverse, apply_inverse, newmark_predict, rail_flexibility,
+from ..physics.contact import solve_compressions
+from ..util.errors import SolverError
+from ..physics.scenario import CoupledModel
+from ..util.progress import progress_bar
+from ..physics.track import rail_modes
+from ..physics.track_basis import (FAST, TrackInverse, apply_inverse, newmark_predict, rail_flexibility,
                            shift_structured)
 
 CHUNK = 2000  # steps between progress updates
@@ -60,7 +60,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
 
     Vehicle: x_v = Kv_eff^-1 (f(t) + M (..) + C (..)) with Av = Kv_eff^-1 M, Bv = Kv_eff^-1 C,
     gv = Kv_eff^-1 f_g, uv = Kv_eff^-1 f_u precomputed; wheel w's bounce is coordinate wheel[w].
-    Track: the state (qt, vt, at) is in the block-diagonal basis (mbs.track_basis), in the
+    Track: the state (qt, vt, at) is in the block-diagonal basis (mbs.physics.track_basis), in the
     kernels' work layout, where the predictor, the flexibility at the wheels and the response to
     the wheel loads cost O(NM).
     """

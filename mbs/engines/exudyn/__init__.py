@@ -13,7 +13,7 @@ docs/exudyn.md has the item table, the sign conventions and the two Newton paths
 """
 from __future__ import annotations
 
-from ...errors import ParameterError
+from ...util.errors import ParameterError
 
 REQUIRED_EXUDYN = (1, 13)   # s.linearSolver, s.solution.file and exu.config (absent on 1.9, 1.11)
 
@@ -55,12 +55,12 @@ from .system import (ABSOLUTE_TOLERANCE, KINEMATICS, NEWTON_OPTIONS, Accelerated
 
 
 def build_system(scenario, kinematics: str = "small-angle") -> ExudynSystem:
-    """The Exudyn model of a Scenario (mbs.model.Scenario), ready to extend and ``solve()``.
+    """The Exudyn model of a Scenario (mbs.physics.scenario.Scenario), ready to extend and ``solve()``.
 
     kinematics: "small-angle" (the model's, every engine's: suspension elements as spring-damper
     objects over the bodies' coordinates) or "exact" (Cartesian spring-dampers between the
     attachment markers of the geometrically exact rigid bodies; docs/exudyn.md)."""
-    from ...model import build
+    from ...physics.scenario import build
     return ExudynSystem(build(scenario), kinematics)
 
 

@@ -32,10 +32,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...parameters import GRAVITY
-from ...track import rail_modes
-from ...track_basis import shift_structured
-from ...vehicle import (DRAWING_HEIGHTS, WHEEL_FRAME, bodies, body_positions, connectors,
+from ...physics.parameters import GRAVITY
+from ...physics.track import rail_modes
+from ...physics.track_basis import shift_structured
+from ...physics.vehicle import (DRAWING_HEIGHTS, WHEEL_FRAME, bodies, body_positions, connectors,
                         motor_positions)
 from . import newton as kn
 

@@ -25,8 +25,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ...contact import hertz_force, hertz_stiffness, solve_compressions
-from ...track_basis import apply_inverse_rail
+from ...physics.contact import hertz_force, hertz_stiffness, solve_compressions
+from ...physics.track_basis import apply_inverse_rail
 
 
 @numba.njit(cache=True)

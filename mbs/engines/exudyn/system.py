@@ -7,9 +7,9 @@ import warnings
 
 import numpy as np
 
-from ...contact import hertz_forces, hertz_stiffnesses
-from ...errors import ParameterError, SolverError
-from ...progress import progress_bar
+from ...physics.contact import hertz_forces, hertz_stiffnesses
+from ...util.errors import ParameterError, SolverError
+from ...util.progress import progress_bar
 from . import newton as kn
 from .items import ModelItems
 
@@ -31,7 +31,7 @@ class ExudynSystem:
     """The coupled model of one scenario as named Exudyn items.
 
     ``SC`` (SystemContainer), ``mbs`` (MainSystem), ``items`` (item name -> Exudyn index of its
-    object, node, marker or load), ``model`` (mbs.model.CoupledModel). Add bodies, connectors,
+    object, node, marker or load), ``model`` (mbs.physics.scenario.CoupledModel). Add bodies, connectors,
     loads or sensors through ``mbs`` as in any Exudyn model, then call ``solve()``; the system
     is kept after the run (its sensors hold their data).
     """
@@ -101,7 +101,8 @@ class ExudynSystem:
         loads in exudyn's SolutionViewer). sensors_dir: add the output sensors, written there.
         """
         import time
-        from ...simulation import PROGRESS_MIN_STEPS, make_result
+        from ...analysis.results import make_result
+        from ...util.progress import PROGRESS_MIN_STEPS
         if newton not in NEWTON_OPTIONS:
             raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
         if progress is None:

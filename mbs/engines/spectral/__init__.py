@@ -7,7 +7,7 @@ solves the coupled model in the frequency domain, linearised about the static eq
   kH = 1.5 P0^(1/3) / G (the Hertz tangent at the static load; contact kept closed);
 * track: its 4 x 4 receptance R(w) at the wheels, the rail deflection under wheel i per unit
   harmonic force at wheel j, *under moving loads*: the travelling window of the time-domain
-  engines (``mbs.track``, in its block-diagonal basis) is run alone with a unit impulse at one
+  engines (``mbs.physics.track``, in its block-diagonal basis) is run alone with a unit impulse at one
   moving wheel and the rail deflection recorded under all four moving wheels; the impulse
   responses, averaged over eight start positions within a sleeper bay, are Fourier transformed.
   This is once per track and speed, independent of the vehicle design, and cached (in memory
@@ -18,7 +18,7 @@ solves the coupled model in the frequency domain, linearised about the static eq
   pseudo-harmonic input sqrt(S_t(w)) exp(-i w tau_i) gives every output's PSD as |H p|^2, with
   S_t(w) = S(w / v) / v the temporal one-sided PSD of the spatial one over the scenario's band;
 * rotor unbalance: the harmonic response at the rotor speed, |A|^2 / 2 added to each variance;
-* wheel polygons (``mbs.defects``): deterministic harmonic inputs at their wheels, z_v,i =
+* wheel polygons (``mbs.excitation.defects``): deterministic harmonic inputs at their wheels, z_v,i =
   Re(-A exp(i (phi0 - n offset_i / R)) exp(i w t)) at w = n v / R, each order one line added to
   the variance like the unbalance (a line at the rotor speed adds to the unbalance coherently);
 * the irregularity amplitude scale S multiplies the input PSD by S^2.

@@ -5,9 +5,10 @@ import time
 
 import numpy as np
 
-from ... import irregularity, motor_health
-from ...errors import ParameterError
-from ...model import Scenario
+from ...excitation import irregularity
+from ...analysis import motor_health
+from ...util.errors import ParameterError
+from ...physics.scenario import Scenario
 from .linear import LINEAR_SYMBOLS, _design_split, _linear_cached
 from .inputs import input_psd
 from .result import SpectralResult, force_dels
@@ -25,7 +26,7 @@ def paired_rms(sc: Scenario, seed: int, names=None, warp: bool = False) -> dict:
 
 def paired_signals(sc: Scenario, seed: int, names=None, warp: bool = False):
     """The linear response to one realisation over the scenario's statistics window: the profile
-    of ``seed`` (its own spectral lines, mbs.irregularity.lines) plus the unbalance, synthesised
+    of ``seed`` (its own spectral lines, mbs.excitation.irregularity.lines) plus the unbalance, synthesised
     in time. Returns (t, {name: signal}). The time-domain engines' RMS of the same seed is the paired reference:
     their difference is what the linearisation, the averaged moving-load receptance and sleeper
     passing leave out. ``warp=True`` evaluates each line at the trapezoidal rule's warped
@@ -90,7 +91,7 @@ def solve(sc: Scenario) -> SpectralResult:
             "static_wheel_load": P0, **{f"wheel{i}_force_std": v for i, v in std.items()},
             **{f"wheel{i}_contact_loss_probability": float(contact_loss_probability(P0, v))
                for i, v in std.items()}})
-    from ...discretisation import discretisation_warnings
+    from ...physics.discretisation import discretisation_warnings
     res.warnings += discretisation_warnings(sc, "spectral")
     return res
 
@@ -191,8 +192,8 @@ def evaluate_batch(sc: Scenario, designs, symbols: tuple | None = None, keys=Non
     cannot solve (no static support, values too extreme) is NaN in every key and listed in the
     result's ``errors`` [(index, message)]; the others are unaffected.
     """
-    from ...blas import single_thread
-    from ...compile_notice import compile_notice
+    from ...util.blas import single_thread
+    from ...util.compile_notice import compile_notice
     symbols, values = _design_values(sc, designs, symbols)
     lin = _linear_cached(sc.params.replace(**{s: 0.0 for s in symbols}), sc.motor, tuple(symbols),
                          sc.bending_modes)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ... import irregularity
-from ...errors import ParameterError
-from ...model import Scenario, wheel_offsets
+from ...excitation import irregularity
+from ...util.errors import ParameterError
+from ...physics.scenario import Scenario, wheel_offsets
 
 # Quadrature (docs/spectral.md): within 1e-4 of a grid 5x as fine, for designs from soft lightly
 # damped to stiff heavily damped motor mounts at 160-350 km/h.
@@ -54,7 +54,7 @@ def input_psd(sc: Scenario, w) -> np.ndarray:
     """Temporal one-sided PSD (m^2/(rad/s)) of the profile under a wheel at w (rad/s), amplitude
     scale included: S^2 S_v(w / v) / v."""
     v = max(sc.speed, 1e-12)
-    if sc.profile is not None:      # the measured profile's own (Welch) PSD, mbs.measured
+    if sc.profile is not None:      # the measured profile's own (Welch) PSD, mbs.excitation.measured
         S = sc.placed_profile().psd(np.asarray(w) / v, sc.wavelengths)
     else:
         S = irregularity.psd(sc.spectrum, np.asarray(w) / v)

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ... import motor_health
-from ...model import Scenario
-from ...parameters import Parameters
-from ...vehicle import (COORDS, build_vehicle, carbody_point_weights, floor_points,
+from ...analysis import motor_health
+from ...physics.scenario import Scenario
+from ...physics.parameters import Parameters
+from ...physics.vehicle import (COORDS, build_vehicle, carbody_point_weights, floor_points,
                          frame_point_weights, hanger_frame_points, symmetry_basis)
 
 # Output rows: metric key -> (coordinate combination over the full coordinates, derivative order).

@@ -13,12 +13,12 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from ...errors import ParameterError
-from ...kernel_cache import cache_root, kernel_key, package_version
-from ...model import Scenario, scenario_track, wheel_schedule
-from ...slab import SLAB_SYMBOLS
-from ...track import TRACK_SYMBOLS, rail_modes
-from ...track_basis import apply_inverse, newmark_predict, shift_structured
+from ...util.errors import ParameterError
+from ...util.kernel_cache import cache_root, kernel_key, package_version
+from ...physics.scenario import Scenario, scenario_track, wheel_schedule
+from ...physics.slab import SLAB_SYMBOLS
+from ...physics.track import TRACK_SYMBOLS, rail_modes
+from ...physics.track_basis import apply_inverse, newmark_predict, shift_structured
 from ..newmark import newmark_constants, newmark_update
 
 RECEPTANCE_VERSION = 2      # part of the disk-cache key (with the constants, the package version and
@@ -94,7 +94,7 @@ def _source_digest() -> str:
     any of it makes new cache entries without anyone bumping a number."""
     import inspect
 
-    from ... import model, rail, slab, track, track_basis
+    from ...physics import scenario as model, rail, slab, track, track_basis
     from .. import newmark
     try:
         parts = [inspect.getsource(m) for m in (track, track_basis, rail, newmark, slab)]
@@ -115,7 +115,7 @@ def _receptance_key(sc: Scenario, omega_max: float) -> dict:
     if not _DIGEST:
         _DIGEST.append(_source_digest())
     p = sc.params
-    # kernels: the compiled code it runs (mbs.kernel_cache, the package version included);
+    # kernels: the compiled code it runs (mbs.util.kernel_cache, the package version included);
     # code: the Python that sets the runs up
     key = {"version": RECEPTANCE_VERSION, "package": package_version(), "kernels": kernel_key(),
             "code": _DIGEST[0],
@@ -133,7 +133,7 @@ def _receptance_key(sc: Scenario, omega_max: float) -> dict:
 
 
 def cache_dir() -> Path:
-    """Where receptances are kept: the project's cache folder (mbs.kernel_cache.cache_root)."""
+    """Where receptances are kept: the project's cache folder (mbs.util.kernel_cache.cache_root)."""
     return cache_root()
 
 
@@ -156,7 +156,7 @@ def _disk_limit() -> int:
         if not (mb > 0 and math.isfinite(mb)):
             raise ValueError
     except ValueError:
-        from ...fileio import warn_once
+        from ...util.fileio import warn_once
         warn_once(f"MBS_CACHE_MAX_MB must be a positive number of MB, got {text!r}; using 512")
         mb = 512.0
     return int(mb * 1e6)
@@ -188,14 +188,14 @@ def _load(path: Path, key: str) -> Receptance | None:
 
 
 def _save(path: Path, key: str, rec: Receptance) -> None:
-    from ...fileio import atomic_save
+    from ...util.fileio import atomic_save
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_save(path, lambda f: np.savez(f, key=key, omega=rec.omega, R=rec.R, dt=rec.dt,
                                           tail=rec.tail, checksum=_checksum(rec.omega, rec.R)))
 
 
 def _receptance_cached(key: str, sc: Scenario, omega_max: float) -> Receptance:
-    from ...fileio import read_or_none, warn_once
+    from ...util.fileio import read_or_none, warn_once
     if key in _MEMORY:
         _MEMORY.move_to_end(key)
         return _MEMORY[key]

@@ -7,16 +7,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ... import comfort, fatigue, motor_health
-from ...errors import ParameterError
-from ...vehicle import CARBODY_POINTS
+from ...analysis import comfort, fatigue, motor_health
+from ...util.errors import ParameterError
+from ...physics.vehicle import CARBODY_POINTS
 
 
 def force_dels(omega, weights, S, lines=()) -> dict:
     """{key suffix ('_del', '_del_m3'): expected DEL (N, 1 cycle per second)} of a force from its
     one-sided PSD S (unit^2/(rad/s)) on quadrature nodes omega (rad/s) with weights (rad/s), by
     Dirlik's method with the harmonic lines ``lines`` ((omega rad/s, complex amplitude), ...:
-    the unbalance, the polygons) as one equivalent sine (mbs.fatigue.dirlik_del_rate). Arrays
+    the unbalance, the polygons) as one equivalent sine (mbs.analysis.fatigue.dirlik_del_rate). Arrays
     over designs broadcast ((n_d, m) nodes, (n_d,) amplitudes)."""
     f = np.asarray(omega) / (2 * np.pi)
     wS = weights * S                     # S(w) dw = G(f) df
@@ -85,7 +85,7 @@ class SpectralResult:
 
     def comfort_metrics(self) -> dict:
         """ISO 2631-1 Wk weighted RMS (|Wk|^2 times the PSD, integrated, plus the harmonic lines)
-        and the expected Sperling index of a record of ``record_length`` s (mbs.comfort), at the
+        and the expected Sperling index of a record of ``record_length`` s (mbs.analysis.comfort), at the
         car body centre and the floor points above the bogies."""
         m = {}
         f = self.omega / (2 * np.pi)
@@ -117,16 +117,16 @@ class SpectralResult:
                         "defined and left out"}
 
     def to_json(self, path) -> None:
-        from ...fileio import atomic_write
-        from ...results import _json_default
+        from ...util.fileio import atomic_write
+        from ...analysis.results import _json_default
         text = json.dumps(self.to_dict(), indent=2, default=_json_default)
         with atomic_write(path, "w") as f:
             f.write(text)
 
     def summary(self) -> str:
-        """The table every engine prints (mbs.summary), with the spectral engine's statistics."""
-        from ... import summary
-        from ...parameters import Parameters
+        """The table every engine prints (mbs.analysis.summary), with the spectral engine's statistics."""
+        from ...analysis import summary
+        from ...physics.parameters import Parameters
         i = self.inputs
         lines = [summary.header("spectral", i, self.wall_time_s, time_step=False,
                                 note="; expected values of the linearised model, no maxima"),
@@ -157,9 +157,9 @@ class SpectralResult:
                          f"{abs(self.lines[name]):.3g} at {self.inputs['rotor_speed'] / (2 * np.pi):.1f} Hz)",
                          fontsize=9)
         np.atleast_1d(axes)[-1].set_xlabel("f [Hz]")
-        from ...summary import setting
+        from ...analysis.summary import setting
         fig.suptitle(f"spectral: {self.inputs['speed_kmh']} km/h, {setting(self.inputs)}", fontsize=10)
-        from ...fileio import atomic_path
+        from ...util.fileio import atomic_path
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=110)
         plt.close(fig)

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ... import contact, motor_health
-from ...contact import solve_small
-from ...errors import ParameterError
-from ...model import Scenario, wheel_offsets
+from ...physics import contact
+from ...analysis import motor_health
+from ...physics.contact import solve_small
+from ...util.errors import ParameterError
+from ...physics.scenario import Scenario, wheel_offsets
 from .inputs import _band, _check_stationary, frequency_grid, input_psd, polygon_inputs
 from .linear import LinearVehicle, _modal, linear_vehicle, output_rows
 from .receptance import track_receptance
@@ -67,8 +68,8 @@ SUPPORT_RCOND = 1e-12       # smallest singular value / largest of the static st
 
 def _describe(row, symbols, p) -> str:
     """The design's values that differ from Table 1, and its zero stiffnesses."""
-    from ...model import zero_stiffnesses
-    from ...parameters import Parameters
+    from ...physics.scenario import zero_stiffnesses
+    from ...physics.parameters import Parameters
     q = p.replace(**dict(zip(symbols, (float(v) for v in row))))
     table1 = Parameters()
     changed = ", ".join(f"{f}={getattr(q, f):g}" for f in q.symbols() if getattr(q, f) != getattr(table1, f))

@@ -1,6 +1,6 @@
 """The modal rail: a simply supported Euler beam of length L in mass-normalised sine modes
 Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L). Its mode shapes, shared by the track window
-(``mbs.track``), its block-diagonal basis (``mbs.track_basis``) and the engines."""
+(``mbs.physics.track``), its block-diagonal basis (``mbs.physics.track_basis``) and the engines."""
 from __future__ import annotations
 
 import numba
@@ -42,8 +42,8 @@ def rail_modes_at_sleepers(N: int, NM: int, ls: float, mr: float) -> np.ndarray:
 
 
 class ModalRailWindow:
-    """What every track window with the modal rail shares (mixed into ``mbs.track.TrackWindow``
-    and ``mbs.slab.SlabWindow``): the window length, the mode amplitude and the rail's deflection.
+    """What every track window with the modal rail shares (mixed into ``mbs.physics.track.TrackWindow``
+    and ``mbs.physics.slab.SlabWindow``): the window length, the mode amplitude and the rail's deflection.
     Needs the fields N (bays), ls (bay length, m), NM (rail modes) and mr (rail mass, kg/m)."""
 
     @property

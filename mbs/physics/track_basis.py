@@ -1,6 +1,6 @@
 """The track window in its block-diagonal basis (part of the model, shared by every engine).
 
-The physical window (``mbs.track``) couples all NM rail modes with all N sleepers through the
+The physical window (``mbs.physics.track``) couples all NM rail modes with all N sleepers through the
 rail pads, a dense (NM + N)^2 block. Two exact changes of basis take it apart:
 
 * Sleepers and ballast blocks in the orthonormal discrete sine basis (DST-II),
@@ -253,7 +253,7 @@ class TrackBasis:
 
 
 def build_basis(track) -> TrackBasis:
-    """The block-diagonal basis of a ``mbs.track.TrackWindow`` (exact; checked as it is built)."""
+    """The block-diagonal basis of a ``mbs.physics.track.TrackWindow`` (exact; checked as it is built)."""
     N, NM, p = track.N, track.NM, track.params
     Psi = dst2_matrix(N)
     k = np.arange(1, NM + 1)

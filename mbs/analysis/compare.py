@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 G = 9.81
 DEFAULT_BANDS = ((1.0, 10.0), (10.0, 100.0), (100.0, 400.0))
@@ -182,7 +182,7 @@ def summary(c: dict) -> str:
 
 
 def to_json(c: dict, path) -> None:
-    from .fileio import atomic_write
+    from ..util.fileio import atomic_write
     text = json.dumps({k: v for k, v in c.items() if not k.startswith("_")}, indent=2)
     with atomic_write(path, "w") as f:
         f.write(text)
@@ -219,7 +219,7 @@ def plot(c: dict, path) -> None:
                  f"({r['band_hz'][0]:.3g}-{r['band_hz'][1]:.4g} Hz)", fontsize=9)
     a3.legend()
     fig.suptitle(f"{c['signal']}: {Path(c['measured']).name} against {Path(c['run']).name}")
-    from .fileio import atomic_path
+    from ..util.fileio import atomic_path
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)

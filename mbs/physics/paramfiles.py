@@ -16,7 +16,7 @@ The JSON a run writes (``simulate --json``) is accepted as is: its ``inputs.para
 read (the whole file or that block alone). Files are applied in order over a preset (default
 ``paper-2020``, Table 1 of the reference paper); ``--set`` applies last.
 
-Presets are TOML files shipped in ``mbs/presets/``, each citing its source.
+Presets are TOML files shipped in ``mbs/physics/presets/``, each citing its source.
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 from .parameters import FULL_VEHICLE_FACTOR, Parameters, _check, _to_float
 
 PRESETS_DIR = Path(__file__).parent / "presets"
@@ -235,7 +235,7 @@ def export_toml(path, params: Parameters | None = None, title: str = "") -> None
         lines.append(f'{k} = {{ value = {_toml_value(values[k])}, unit = "{row["unit"]}" }}'
                      f'  # {row["meaning"]}; {row["convention"]}; {row["source"] or "-"}')
     lines += ["", "[meta]", f'source = {json.dumps(title or "mbs params --export")}', ""]
-    from .fileio import atomic_write
+    from ..util.fileio import atomic_write
     with atomic_write(path, "w") as fh:
         fh.write("\n".join(lines))
 

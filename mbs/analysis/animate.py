@@ -13,9 +13,9 @@ import json
 
 import numpy as np
 
-from .errors import ParameterError
-from .parameters import Parameters
-from .vehicle import DRAWING_HEIGHTS, body_positions, connectors
+from ..util.errors import ParameterError
+from ..physics.parameters import Parameters
+from ..physics.vehicle import DRAWING_HEIGHTS, body_positions, connectors
 
 TARGET_DRAWN_M = 0.25     # the default factor draws the largest displacement this large
 RAIL_FADE_M = 3.0

@@ -21,7 +21,7 @@ options of the paper are coordinate reductions x_full = T q of the same connecto
 * ``isolated`` - the motors alone on fixed supports (car body, frames, wheelsets held at zero).
 
 Flexible car body (``carbody_modes`` N > 0): the car body is the free-free beam of
-``mbs.carbody``; its rigid bounce zc and pitch bc keep the paper's Mc and Jc, and N bending
+``mbs.physics.carbody``; its rigid bounce zc and pitch bc keep the paper's Mc and Jc, and N bending
 coordinates ``qc1 .. qcN`` (modal mass Mc each) are appended AFTER the 18 rigid coordinates, so
 ``coords(N)[:18] == COORDS`` and everything indexed by those names is unchanged. A car body point
 moves by zc - x bc + sum_k phi_k(x) qc_k (``carbody_point_weights``, the one definition used for
@@ -37,7 +37,7 @@ import numpy as np
 
 from . import carbody
 from .assembly import stamp
-from .errors import ParameterError
+from ..util.errors import ParameterError
 from .parameters import GRAVITY, Parameters
 
 COORDS = ("zc", "bc", "zt1", "bt1", "zt2", "bt2", "zw1", "zw2", "zw3", "zw4",
@@ -136,7 +136,7 @@ def bending_modes(coords_: tuple) -> list[tuple[int, int]]:
 def carbody_point_weights(p: Parameters, x: float, coords=COORDS) -> np.ndarray:
     """Weights over ``coords`` giving the car body's vertical displacement (m, + down) at the
     longitudinal offset x (m, + ahead of its centre, |x| <= Lcar/2): zc - x bc for the rigid
-    body, plus sum_k phi_k(x) qc_k for the bending coordinates present (mbs.carbody)."""
+    body, plus sum_k phi_k(x) qc_k for the bending coordinates present (mbs.physics.carbody)."""
     if not abs(x) <= p.Lcar / 2:
         raise ParameterError(f"a car body point must lie within +-Lcar/2 = +-{p.Lcar / 2} m, got x = {x}")
     w = np.zeros(len(coords))

@@ -1,10 +1,10 @@
 """Local (discrete) defects: the vertical input each wheel sees from rail dips, wheel flats and
 wheel polygons, as a function of the wheels' track positions.
 
-The result is added to the random irregularity z_v under each wheel (``mbs.model.build``), so
+The result is added to the random irregularity z_v under each wheel (``mbs.physics.scenario.build``), so
 every time-domain engine sees it through the same model. Sign convention of z_v: positive down,
 positive = rail lower = less contact compression (delta = z_w - z_r - z_v). Track positions s (m):
-the leading wheel is at s = v t, wheel i at s - offset_i (``mbs.model.wheel_offsets``). A wheel
+the leading wheel is at s = v t, wheel i at s - offset_i (``mbs.physics.scenario.wheel_offsets``). A wheel
 rolls without slip, so its rolling angle is phi = s / R (rad).
 
 * Rail dip or dipped weld/joint (x, depth d, length l), a raised cosine centred at x::
@@ -64,8 +64,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import in_range
-from .errors import ParameterError
+from ..util.checks import in_range
+from ..util.errors import ParameterError
 
 DIPS = "rail_dips (--rail-dip, --dipped-joint)"
 FLATS = "wheel_flats (--wheel-flat, --rounded-flat)"

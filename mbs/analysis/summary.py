@@ -6,15 +6,15 @@ gives (a time-domain run: RMS, std, max, min; the spectral engine: expected RMS 
 """
 from __future__ import annotations
 
-from .parameters import Parameters
-from .vehicle import CARBODY_POINTS
+from ..physics.parameters import Parameters
+from ..physics.vehicle import CARBODY_POINTS
 
 _POINT_LABEL = {"carbody": "centre", "carbody_bogie1": "bogie1", "carbody_bogie2": "bogie2"}
 
 
 def setting(inputs: dict) -> str:
     """The run's setting in words: track, irregularity and motor option (or the isolated motors)."""
-    from .defects import describe
+    from ..excitation.defects import describe
     i = inputs
     if i["motor"] == "isolated":
         text = "motors isolated on fixed supports (no track, irregularity or wheel loads)"
@@ -98,7 +98,7 @@ def table(m: dict, inputs: dict, params: Parameters) -> list[str]:
         if g(f"motor1_{tag}_force_max") is not None:
             motor_rows.append((f"{label} force max |.| [N]",
                                [g(f"motor{i}_{tag}_force_max") for i in range(1, 5)]))
-    for tag, label in (("km1", "Km1 hanger"), ("km2", "Km2 hanger")):   # fatigue (mbs.fatigue)
+    for tag, label in (("km1", "Km1 hanger"), ("km2", "Km2 hanger")):   # fatigue (mbs.analysis.fatigue)
         for suffix, m_label in (("del", "m=5"), ("del_m3", "m=3")):
             values = [g(f"motor{i}_{tag}_force_{suffix}") for i in range(1, 5)]
             if any(v is not None for v in values):

@@ -17,9 +17,10 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from . import contact, defects, irregularity
-from .checks import choice, in_range
-from .errors import ParameterError
+from . import contact
+from ..excitation import defects, irregularity
+from ..util.checks import choice, in_range
+from ..util.errors import ParameterError
 from .parameters import Parameters
 from .slab import DEFAULT_SLAB_MODES_PER_BAY, SLAB_BASES, SlabWindow, slab_window
 from .track import TRACK_OPTIONS, TrackWindow, track_window
@@ -38,14 +39,14 @@ class Scenario:
     ``irregularity=None`` picks the paper's class for the speed; ``wavelengths=None`` (m) the
     spectrum's validity band (cn-hsr: 2-200 m), else 1-80 m; ``rotor_speed=None`` scales
     392 rad/s at 200 km/h with speed; ``n_modes=None`` takes 3 rail modes per sleeper bay.
-    ``carbody="flexible"`` makes the car body the free-free beam of mbs.carbody with
+    ``carbody="flexible"`` makes the car body the free-free beam of mbs.physics.carbody with
     ``carbody_modes`` bending modes (1-6); the default ``"rigid"`` is the paper's.
-    ``track="slab"`` is the slab track of mbs.slab: ``n_sleepers`` then counts fastener bays,
+    ``track="slab"`` is the slab track of mbs.physics.slab: ``n_sleepers`` then counts fastener bays,
     ``slab_modes`` (None: 2 per bay) the slab beam's modes, ``slab_base`` "rigid" or "elastic".
-    ``irregularity_scale`` multiplies the random profile. Local defects (``mbs.defects``):
+    ``irregularity_scale`` multiplies the random profile. Local defects (``mbs.excitation.defects``):
     ``rail_dips`` ((x m, depth m, length m[, "cosine" | "joint"]), ...), ``wheel_flats`` ((wheelset 1-4, chord m[, "sharp" | "rounded"]), ...),
     ``wheel_polygons`` ((wheelset, order, amplitude m[, phase rad]), ...).
-    ``profile``: a measured track profile file (mbs.measured) instead of the random profile;
+    ``profile``: a measured track profile file (mbs.excitation.measured) instead of the random profile;
     ``profile_start`` the track position (m) of its first sample (default: under the last
     wheelset at t = 0); ``profile_filter`` band-filters it to ``wavelengths`` (default: only
     when ``wavelengths`` is given).
@@ -150,9 +151,9 @@ class Scenario:
                 raise ParameterError(f"n_modes must be an integer in [1, 8000], got {self.n_modes!r}")
 
     def _check_profile(self):
-        """A measured profile (mbs.measured): read, placed, checked against the run; filtered to
+        """A measured profile (mbs.excitation.measured): read, placed, checked against the run; filtered to
         the band only if one is given (else used as measured over the band it resolves)."""
-        from . import measured
+        from ..excitation import measured
         if self.irregularity is not None:
             raise ParameterError(f"give irregularity ({self.irregularity!r}) or profile, not both: "
                                  "the measured profile replaces the random one")
@@ -171,10 +172,10 @@ class Scenario:
         self.placed_profile()         # refuses a profile too short for the run
 
     def placed_profile(self):
-        """The measured profile on the track (mbs.measured.Placed), or None."""
+        """The measured profile on the track (mbs.excitation.measured.Placed), or None."""
         if self.profile is None:
             return None
-        from . import measured
+        from ..excitation import measured
         return measured.place(self.profile, self.profile_start,
                               self.wavelengths if self.profile_filter else None, -self.span,
                               self.speed * self.duration, self.speed_kmh, self.duration)
@@ -267,7 +268,7 @@ class Scenario:
                  wheel_flats=[list(f) for f in self.wheel_flats],
                  wheel_polygons=[list(q) for q in self.wheel_polygons])
         if self.profile is not None:
-            from . import measured
+            from ..excitation import measured
             d["profile_summary"] = measured.describe(self.placed_profile(), self.wavelengths,
                                                      -self.span, self.speed * self.duration)
         if self.track == "rigid":

@@ -23,7 +23,7 @@ import os
 import tempfile
 from pathlib import Path
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parent.parent   # mbs/, whose whole tree is hashed
 _configured: str | None = None
 _key: str | None = None
 

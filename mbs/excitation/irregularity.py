@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 @dataclass(frozen=True)
 class Spectrum:

@@ -17,7 +17,7 @@ int m x phi_k ds = 0, the free-free end conditions), so gravity does no work on 
 matrix stays diagonal: the rigid bounce and pitch keep their own Mc and Jc.
 
 x is the longitudinal offset from the car body centre (m, + ahead), like every offset in
-``mbs.vehicle``; with z positive down a positive modal coordinate q_k moves the point at x down by
+``mbs.physics.vehicle``; with z positive down a positive modal coordinate q_k moves the point at x down by
 phi_k(x) q_k.
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 
 @functools.lru_cache(maxsize=None)

@@ -17,7 +17,7 @@ dropped, a bay at rest enters at the front) and the rail's deflection field is p
 modes of the moved window, q' = S q, with S computed exactly below. The matrices never change.
 
 The engines integrate the window in an exactly equivalent block-diagonal basis
-(``mbs.track_basis``, ``TrackWindow.basis``), where a time step costs O(NM) instead of O(NM^2).
+(``mbs.physics.track_basis``, ``TrackWindow.basis``), where a time step costs O(NM) instead of O(NM^2).
 """
 from __future__ import annotations
 
@@ -26,12 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 from .parameters import Parameters
 from .rail import ModalRailWindow, rail_modes, rail_modes_at_sleepers  # noqa: F401  (re-exported)
 from .track_basis import TrackBasis, build_basis, shift_structured
 
-TRACK_OPTIONS = ("ballasted", "slab", "rigid")   # slab: mbs.slab
+TRACK_OPTIONS = ("ballasted", "slab", "rigid")   # slab: mbs.physics.slab
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ JSON ``units`` entry says). (Row numbers in messages are sample numbers for an .
 
 Units and sign: positions in m; levels in m unless the header labels the column in mm
 (``z_mm``, ``z [mm]``, ``level (mm)``), then converted. Sign: positive = rail lower (a dip),
-the convention of ``mbs irregularity``, of the rail dips of mbs.defects and of the model's z_v;
+the convention of ``mbs irregularity``, of the rail dips of mbs.excitation.defects and of the model's z_v;
 a header naming the level column ``..._up`` or ``... (positive up)`` is flipped (and says so).
 Levels varying by more than 50 mm (not labelled mm) are refused as "looks like millimetres".
 
@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 MM_LOOKING = 0.05          # m: unlabelled levels beyond this look like millimetres
 MIN_SAMPLES = 16

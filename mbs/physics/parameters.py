@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 GRAVITY = 9.81  # m/s^2
 
@@ -45,7 +45,7 @@ PER_RAIL = "per rail"              # half of a whole body or beam: full-vehicle 
 PER_WHEEL = "per wheel"            # one wheel: half a wheelset (full-vehicle values are halved)
 PER_SIDE = "per side"              # one spring/damper set on one rail side (axle box, bogie side)
 PER_MOTOR = "per motor"            # one modelled motor, as Table 1 gives it
-PER_RAIL_SEAT = "per rail seat"    # track: one rail, one half sleeper (see mbs/track.py)
+PER_RAIL_SEAT = "per rail seat"    # track: one rail, one half sleeper (see mbs/physics/track.py)
 GEOMETRY = "geometry"              # lengths, ratios: the same in every convention
 # Factor from a full-vehicle value to the model's value, by convention (files with
 # convention = "full-vehicle"): whole-body masses, inertias and the car body bending stiffness are
@@ -152,7 +152,7 @@ class Parameters:
     Cf: float = _p(3.115e4, "N s/m", "damping", "subgrade damping",
                convention=PER_RAIL_SEAT, source=ZHAI_2004)
 
-    # --- slab track (used with Scenario(track="slab"); see mbs/slab.py, docs/slab.md) ---
+    # --- slab track (used with Scenario(track="slab"); see mbs/physics/slab.py, docs/slab.md) ---
     # CRTS II slab track of Shock and Vibration 2019, article 1212069 ("A two-step composite time
     # integration scheme for vehicle-track interaction analysis considering contact separation"),
     # Table 2, per rail: the slab (6.45 x 2.55 x 0.20 m, E 39 GPa, 2500 kg/m^3) and base plate
@@ -182,7 +182,7 @@ class Parameters:
                     convention=PER_RAIL, source=SLAB_2019)
     Csg: float = _p(9.0e4, "N s/m^2", "damping", "slab track subgrade damping per rail and metre",
                     convention=PER_RAIL, source=SLAB_2019)
-    # --- flexible car body (used with Scenario(carbody="flexible"); see mbs/carbody.py) ---
+    # --- flexible car body (used with Scenario(carbody="flexible"); see mbs/physics/carbody.py) ---
     # A free Lcar, not sqrt(12 Jc / Mc) = 28.3 m: a real car body is about 25 m long and carries
     # more mass towards its ends than a uniform beam (end walls, vestibules, couplers), which is
     # why the paper's Jc exceeds Mc Lcar^2 / 12. The rigid bounce and pitch keep the paper's Mc

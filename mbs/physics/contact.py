@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 TREADS = ("worn", "conical")
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 import contextlib
 import sys
 
+PROGRESS_MIN_STEPS = 5000  # shorter runs show no progress bar by default
+
 
 class _NoBar:
     """What a disabled bar does: nothing (and tqdm is not imported: start-up time)."""

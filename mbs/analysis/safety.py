@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 
 def unloading_ratio(P, P0: float) -> np.ndarray:

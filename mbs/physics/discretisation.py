@@ -6,7 +6,7 @@ per cent from their converged values, while the others (the motor outputs above 
 """
 from __future__ import annotations
 
-from .model import DEFAULT_MODES_PER_SLEEPER, DEFAULT_SLEEPERS, Scenario
+from .scenario import DEFAULT_MODES_PER_SLEEPER, DEFAULT_SLEEPERS, Scenario
 
 # measured at 250 km/h, German low, 10 s (docs/reliability.md): the wheel force std of Newmark
 # is 17.2 kN with 37 sleepers, 6.09 kN with 40, 5.82 kN with 44, 5.79 kN with 52 and more;

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 # --- ISO 2631-1 Wk -------------------------------------------------------------------------
 WK_F1, WK_F2 = 0.4, 100.0                  # Hz, band limits

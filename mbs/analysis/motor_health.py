@@ -5,10 +5,10 @@ Definitions and limits: docs/indices.md.
   equilibrium) over the nominal air gap g0. At 1 the stator would touch the rotor; the magnetic
   field becomes uneven (unbalanced magnetic pull) long before.
 * Connector forces k (w . x) + c (w . v) of the motor hangers Km1, Km2 and the bearing Kmb, from
-  the connectors of ``mbs.vehicle.connectors`` (w over the full coordinates): the dynamic force
+  the connectors of ``mbs.physics.vehicle.connectors`` (w over the full coordinates): the dynamic force
   about the static preload, for the fatigue of the motor suspension.
 * Damage-equivalent loads of the hanger forces, ``motor{i}_{km1,km2}_force_del`` (Wöhler
-  exponent 5) and ``_del_m3`` (exponent 3), 1 equivalent cycle per second (mbs.fatigue).
+  exponent 5) and ``_del_m3`` (exponent 3), 1 equivalent cycle per second (mbs.analysis.fatigue).
 * Mount travel: the static sag of the motor on each hanger (the elongation under gravity, from
   the unloaded springs) and the dynamic relative displacement across it, w . x
   (``motor{i}_{km1,km2}_travel``): a soft mount runs out of travel, a stiff one transmits.
@@ -21,9 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import fatigue
-from .errors import ParameterError
-from .parameters import GRAVITY, Parameters
-from .vehicle import COORDS, build_vehicle, connectors
+from ..util.errors import ParameterError
+from ..physics.parameters import GRAVITY, Parameters
+from ..physics.vehicle import COORDS, build_vehicle, connectors
 
 MOTOR_CONNECTORS = (("km1", "Km1"), ("km2", "Km2"), ("bearing", "Kmb"))   # metric tag, connector suffix
 HANGERS = ("km1", "km2")            # the connectors whose fatigue (DEL) and travel are reported

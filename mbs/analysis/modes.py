@@ -21,10 +21,10 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from . import contact
-from .parameters import Parameters
+from ..physics import contact
+from ..physics.parameters import Parameters
 from .results import coordinate_signal_name
-from .vehicle import build_vehicle, symmetry_basis
+from ..physics.vehicle import build_vehicle, symmetry_basis
 
 
 def _label(names, phi, mass) -> str:
@@ -167,7 +167,7 @@ def plot_modes(table: dict, path, n: int = 6) -> None:
     axes[-1, 0].set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=8)
     fig.suptitle(f"vehicle modes on the rigid track, motor {table['motor']} (z positive down, "
                  "largest component 1; z in m, pitch in rad)", fontsize=10)
-    from .fileio import atomic_path
+    from ..util.fileio import atomic_path
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
@@ -180,7 +180,7 @@ def on_track_modes(params: Parameters | None = None, motor: str = "elastic", tre
                    carbody_modes: int = 0, track: str = "slab", slab_base: str = "rigid") -> list[dict]:
     """Modes of the vehicle standing on a track window (``"ballasted"`` or ``"slab"``) at rest.
 
-    The wheels stand where a run starts (``mbs.model.wheel_schedule``), each on the Hertz spring
+    The wheels stand where a run starts (``mbs.physics.scenario.wheel_schedule``), each on the Hertz spring
     linearised at P0 between its wheelset and the rail under it; the window's M, C, K as the
     engines integrate them. The coupled problem (vehicle + window, hundreds of unknowns) is solved
     whole in state space (the window is not fore-aft symmetric about the vehicle, so there is no
@@ -189,8 +189,8 @@ def on_track_modes(params: Parameters | None = None, motor: str = "elastic", tre
     ``track_share`` the window's share. What the track adds to the rigid-track table: the
     wheelsets bouncing on the track (the P2 resonance) and the damping the track lends them.
     """
-    from .errors import ParameterError
-    from .model import Scenario, build
+    from ..util.errors import ParameterError
+    from ..physics.scenario import Scenario, build
     if motor == "isolated":
         raise ParameterError("modes on a track need the vehicle on its wheels (motor 'isolated' has none)")
     sc = Scenario(params=params or Parameters(), motor=motor, tread=tread, track=track,
@@ -208,7 +208,7 @@ def on_track_modes(params: Parameters | None = None, motor: str = "elastic", tre
     W[:, nv:nv + trk.NM] = -model.rail_modes(0)               # compression w_v - z_rail
     K += contact.linearised_stiffness(model.P0, model.G) * W.T @ W
     Minv = np.linalg.inv(M)
-    from .blas import single_thread
+    from ..util.blas import single_thread
     with single_thread():              # a dense 2n x 2n eigenproblem: threads only contend
         lam, vec = scipy.linalg.eig(np.block([[np.zeros((n, n)), np.eye(n)],
                                               [-Minv @ K, -Minv @ C]]))

@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 
 DEFAULT_M = 5.0
 WOHLER_EXPONENTS = (5.0, 3.0)       # reported: the default and the conservative slope

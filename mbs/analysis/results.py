@@ -15,14 +15,16 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import comfort, motor_health, safety
-from .errors import ParameterError
-from .parameters import Parameters
-from .vehicle import (CARBODY_POINTS, COORDS, IDX, body_of, carbody_point_weights,
+from ..physics.discretisation import discretisation_warnings
+from ..util.errors import ParameterError
+from ..physics.parameters import Parameters
+from ..physics.vehicle import (CARBODY_POINTS, COORDS, IDX, body_of, carbody_point_weights,
                       floor_points, frame_point_weights, hanger_frame_points)
 
 _KIND = {"disp": "x", "vel": "v", "acc": "a"}
@@ -228,7 +230,7 @@ class Result:
 
     def comfort_metrics(self) -> dict:
         """Sperling index and ISO 2631-1 Wk weighted RMS (m/s^2) at the car body centre and the
-        floor points above the bogies, over the statistics window (mbs.comfort)."""
+        floor points above the bogies, over the statistics window (mbs.analysis.comfort)."""
         m = {}
         for point in CARBODY_POINTS:
             acc = self.signal(f"{point}_z_acc")[self.window]
@@ -254,7 +256,7 @@ class Result:
                 "outside_validity": bool(self.warnings)}
 
     def to_json(self, path) -> None:
-        from .fileio import atomic_write
+        from ..util.fileio import atomic_write
         text = json.dumps(self.to_dict(), indent=2, default=_json_default)
         with atomic_write(path, "w") as f:
             f.write(text)
@@ -266,7 +268,7 @@ class Result:
         ``units`` entry (a JSON object, name -> unit, with ``conventions``), the .csv in
         '#' comment lines above the header row (``np.genfromtxt(path, delimiter=",",
         names=True, skip_header=2)`` or ``pandas.read_csv(path, comment="#")`` reads it back)."""
-        from .fileio import atomic_path     # a full disk or a kill leaves no torn file at path
+        from ..util.fileio import atomic_path  # a full disk or a kill leaves no torn file at path
         path = str(path)
         if not path.endswith((".npz", ".csv")):
             raise ParameterError(f"output file must end in .npz or .csv, got {path!r}")
@@ -340,13 +342,13 @@ class Result:
         from .summary import setting
         sc = self.inputs
         fig.suptitle(f"{self.engine}: {sc['speed_kmh']} km/h, {setting(sc)}", fontsize=10)
-        from .fileio import atomic_path
+        from ..util.fileio import atomic_path
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=110)
         plt.close(fig)
 
     def summary(self) -> str:
-        """A readable table of the main metrics (mbs.summary: the layout every engine shares)."""
+        """A readable table of the main metrics (mbs.analysis.summary: the layout every engine shares)."""
         from . import summary
         i = self.inputs
         return "\n".join([summary.header(self.engine, i, self.wall_time_s),
@@ -364,3 +366,21 @@ def _json_default(o):
     if isinstance(o, tuple):
         return list(o)
     raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
+    """The Result of an engine's histories in the model's vehicle coordinates q (model: a
+    mbs.physics.scenario.CoupledModel; start: the perf_counter time the run started, for the
+    wall time). Every time-domain engine ends its run here."""
+    scenario = model.scenario
+    T = model.vehicle.T
+    x, v, a = (q - model.q_ref) @ T.T, qd @ T.T, qdd @ T.T
+    has_wheels = model.has_contact
+    return Result(
+        inputs=scenario.inputs(), engine=engine, t=model.t, x=x, v=v, a=a,
+        P=P if has_wheels else None, zr=zr if has_wheels else None,
+        zv=model.zv if has_wheels else None,
+        static_wheel_load=model.P0 if has_wheels else None,
+        discard=scenario.discard, wall_time_s=time.perf_counter() - start,
+        coords=model.vehicle.coords, warnings=discretisation_warnings(scenario, engine),
+    )

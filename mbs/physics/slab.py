@@ -1,9 +1,9 @@
 """Slab track as a window that travels with the vehicle: the modal rail on discrete fasteners on a
 continuous slab beam on a CA-mortar layer, on a rigid base or on an elastic base beam on the subgrade.
 
-Per rail (``mbs.parameters``, CRTS II defaults; ``docs/slab.md``):
+Per rail (``mbs.physics.parameters``, CRTS II defaults; ``docs/slab.md``):
 
-* rail: the modal rail of ``mbs.rail`` (E Iy, mr), simply supported over the window L = N lfs,
+* rail: the modal rail of ``mbs.physics.rail`` (E Iy, mr), simply supported over the window L = N lfs,
   modes Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L), k = 1..NM;
 * fastener i at x_i = (i + 1/2) lfs: spring Kfs and damper Cfs between rail and slab;
 * slab: an Euler-Bernoulli beam (EIs, ms) over the same window, modes
@@ -17,14 +17,14 @@ from the unloaded track. Mass matrix identity (every layer mass-normalised).
 
 Structure. The continuous layers are diagonal in the sine modes (slab mode p meets base mode p
 only). The fasteners are discrete: at the fasteners, rail mode k reads (-1)^m times DST-II column
-j(k) (k = 2N m + r, j = r or 2N - r, ``mbs.track_basis.block_of_mode``), and so does slab mode p,
+j(k) (k = 2N m + r, j = r or 2N - r, ``mbs.physics.track_basis.block_of_mode``), and so does slab mode p,
 so the fastener sum sum_i Z_k(x_i) Y_p(x_i) vanishes unless j(k) = j(p): rail mode k couples
 only to the slab modes of its own aliasing class (and, through the CA, to their base modes). The
 window's matrices are therefore already block diagonal in these modal coordinates: block j holds
 the rail modes, slab modes and base modes of class j (3 + 2 for NM = 3N, NS = 2N on a rigid base),
 modes of class 0 (multiples of 2N, which see no fastener) are blocks of their own. Within a block
 the rail modes couple to the rest through the one fastener, the rank-1 form the ballasted basis
-has, so the same compiled kernels and inverses (``mbs.track_basis``) integrate it, with no rank-2
+has, so the same compiled kernels and inverses (``mbs.physics.track_basis``) integrate it, with no rank-2
 term. The window moves by one fastener spacing as the ballasted one moves by a sleeper spacing:
 every layer's modal field is projected onto the moved window's modes by the same closed-form S.
 """
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from ..util.errors import ParameterError
 from .parameters import Parameters
 from .rail import ModalRailWindow, rail_modes, rail_modes_at_sleepers
 from .track import _shift_matrix
@@ -47,7 +47,7 @@ DEFAULT_SLAB_MODES_PER_BAY = 2     # convergence: docs/slab.md
 
 @dataclass(frozen=True)
 class SlabWindow(ModalRailWindow):
-    """The slab track window; the same interface as ``mbs.track.TrackWindow``. SI units."""
+    """The slab track window; the same interface as ``mbs.physics.track.TrackWindow``. SI units."""
     N: int                  # fastener bays in the window
     NM: int                 # rail modes
     NS: int                 # slab modes (and base modes with an elastic base)
