@@ -1,80 +1,106 @@
-"""Exudyn engine speed on both Newton paths, and the ratio to the Newmark engine.
+"""Exudyn engine speed against the Newmark engine, warm, in one process, interleaved rounds.
 
-    python benchmarks/bench_exudyn.py [--repeat N] [--duration S] [--speed KMH]
+    python benchmarks/bench_exudyn.py [--rounds N] [--duration S] [--speed KMH]
                                       [--exudyn-duration S] [--json FILE]
 
 Default case: ballasted track, 250 km/h, 10 s, dt = 0.5 ms, through simulate() (model building
-included), warmed up first (numba caches, Exudyn import). newton="accelerated" is timed on the
-full run; newton="exudyn" (Exudyn's own modified Newton, ~15x slower on the ballasted track) on
---exudyn-duration seconds and reported per step. Min and median of N repeats (the cores are
-shared: compare ratios from one session). Also prints Exudyn's Newton statistics.
+included), after a warm-up (numba caches, Exudyn import). Each round times, back to back:
+the Newmark engine, the Exudyn engine's default path (newton="accelerated", native connectors),
+its small-angle suspension (kinematics="small-angle") and, on --exudyn-duration seconds,
+Exudyn's own Newton (newton="exudyn", the path of mbs.SolveDynamic). Ratios are formed per
+round (the cores are shared: a ratio from one round is what compares), reported as min and
+median over the rounds, with Exudyn's Newton statistics. Runs on any version of the package
+that has simulate() (options it lacks are left out), so that two trees can be compared
+side by side: run it with each tree first on sys.path, alternately.
 """
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import statistics
+import sys
 import time
+from pathlib import Path
 
-from mbs import Scenario, simulate
-from mbs.engines.exudyn import build_system
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))     # the tree this script is in
+
+from mbs import Scenario, simulate  # noqa: E402
+
+HAS_KINEMATICS = "kinematics" in inspect.signature(simulate).parameters
 
 
-def walls(sc, repeat, **kw):
-    out = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        simulate(sc, progress=False, **kw)
-        out.append(time.perf_counter() - t0)
-    return {"min": min(out), "median": statistics.median(out), "n": len(out)}
+def wall(sc, **kw) -> float:
+    t0 = time.perf_counter()
+    simulate(sc, progress=False, **kw)
+    return time.perf_counter() - t0
+
+
+def newton_stats(sc) -> dict:
+    from mbs.engines.exudyn import build_system
+    out = {}
+    for newton in ("accelerated", "exudyn"):
+        system = build_system(sc)
+        system.solve(newton=newton, progress=False)
+        out[newton] = dict(system.last_stats)
+        system.release()
+    return out
+
+
+def summary(values) -> dict:
+    return {"min": min(values), "median": statistics.median(values), "n": len(values)}
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=3)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--speed", type=float, default=250.0)
-    ap.add_argument("--exudyn-duration", type=float, default=1.0)
+    ap.add_argument("--exudyn-duration", type=float, default=0.5)
     ap.add_argument("--json")
     args = ap.parse_args(argv)
 
     warm = Scenario(duration=0.05)
-    simulate(warm, "newmark", progress=False)
-    simulate(warm, "exudyn", progress=False)
-    simulate(warm, "exudyn", progress=False, newton="exudyn")
+    for kw in ({"engine": "newmark"}, {"engine": "exudyn"}, {"engine": "exudyn", "newton": "exudyn"}):
+        simulate(warm, progress=False, **kw)
 
     sc = Scenario(speed_kmh=args.speed, duration=args.duration)
     short = sc.replace(duration=args.exudyn_duration)
-    acc = walls(sc, args.repeat, engine="exudyn")
-    exu = walls(short, max(1, args.repeat // 2), engine="exudyn", newton="exudyn")
-    nm = walls(sc, max(args.repeat, 3), engine="newmark")
-    stats = {}
-    for newton in ("accelerated", "exudyn"):
-        system = build_system(short)
-        system.solve(newton=newton, progress=False)
-        stats[newton] = system.last_stats
-        system.release()
-    us_acc = 1e6 * acc["min"] / sc.steps
-    us_exu = 1e6 * exu["min"] / short.steps
-    row = {"speed_kmh": args.speed, "duration_s": args.duration, "steps": sc.steps,
-           "accelerated_wall_s": acc, "accelerated_us_per_step": us_acc,
-           "exudyn_newton_wall_s": exu, "exudyn_newton_duration_s": args.exudyn_duration,
-           "exudyn_newton_us_per_step": us_exu, "exudyn_over_accelerated": us_exu / us_acc,
-           "newmark_wall_s": nm, "accelerated_over_newmark": acc["min"] / nm["min"],
-           "newton_stats": stats}
+    rows = {"newmark": [], "exudyn": [], "exudyn_small_angle": [], "newmark_short": [],
+            "exudyn_newton": []}
+    for _ in range(args.rounds):
+        rows["newmark"].append(wall(sc, engine="newmark"))
+        rows["exudyn"].append(wall(sc, engine="exudyn"))
+        if HAS_KINEMATICS:
+            rows["exudyn_small_angle"].append(wall(sc, engine="exudyn", kinematics="small-angle"))
+        rows["newmark_short"].append(wall(short, engine="newmark"))
+        rows["exudyn_newton"].append(wall(short, engine="exudyn", newton="exudyn"))
+    r = args.rounds
+    ratio = {
+        "exudyn_over_newmark": summary([rows["exudyn"][i] / rows["newmark"][i] for i in range(r)]),
+        # per step: the Exudyn-Newton path runs the short case
+        "exudyn_newton_over_default": summary([
+            (rows["exudyn_newton"][i] / short.steps) / (rows["exudyn"][i] / sc.steps)
+            for i in range(r)]),
+    }
+    if HAS_KINEMATICS:
+        ratio["small_angle_over_newmark"] = summary(
+            [rows["exudyn_small_angle"][i] / rows["newmark"][i] for i in range(r)])
+    out = {"speed_kmh": args.speed, "duration_s": args.duration, "steps": sc.steps,
+           "exudyn_newton_duration_s": args.exudyn_duration,
+           "wall_s": {k: summary(v) for k, v in rows.items() if v}, "ratios": ratio,
+           "newton_stats": newton_stats(short), "source": str(Path(__file__).resolve().parents[1])}
     print(f"ballasted, {args.speed:.0f} km/h, {args.duration:g} s, dt = {sc.dt * 1e3:g} ms "
-          f"({sc.steps} steps)")
-    print(f"  exudyn, newton=accelerated: wall min {acc['min']:.2f} s, median {acc['median']:.2f} s "
-          f"({us_acc:.0f} us/step)")
-    print(f"  exudyn, newton=exudyn ({args.exudyn_duration:g} s): wall min {exu['min']:.2f} s, "
-          f"median {exu['median']:.2f} s ({us_exu:.0f} us/step, {us_exu / us_acc:.1f} x accelerated)")
-    print(f"  newmark: wall min {nm['min']:.2f} s, median {nm['median']:.2f} s")
-    for newton, st in stats.items():
-        print(f"  newton={newton}: {st['newton_iterations'] / st['steps']:.2f} iterations per step, "
-              f"{st['jacobians']} Jacobian(s) in {st['steps']} steps")
+          f"({sc.steps} steps), {r} interleaved rounds; tree {out['source']}")
+    for k, v in out["wall_s"].items():
+        print(f"  {k:20s} wall min {v['min']:.3f} s, median {v['median']:.3f} s")
+    for k, v in ratio.items():
+        print(f"  {k:28s} min {v['min']:.2f}, median {v['median']:.2f}")
+    for newton, st in out["newton_stats"].items():
+        print(f"  newton={newton}: {st['newton_iterations'] / st['steps']:.2f} iterations per "
+              f"step, {st['jacobians']} Jacobian(s) in {st['steps']} steps")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(row, f, indent=2)
+        Path(args.json).write_text(json.dumps(out, indent=2))
 
 
 if __name__ == "__main__":

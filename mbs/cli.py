@@ -149,12 +149,16 @@ def _parser() -> argparse.ArgumentParser:
                      help="exudyn engine only: its Newton path, 'accelerated' (default: the contact "
                           "solved exactly in each update) or 'exudyn' (Exudyn's own modified Newton "
                           "with the analytic contact Jacobian, ~14x the CPU on the ballasted track)")
+    sim.add_argument("--kinematics", choices=("exact", "small-angle"), default=None,
+                     help="exudyn engine only: its suspension elements, 'exact' (default: native "
+                          "Cartesian spring-dampers between the attachment points) or 'small-angle' "
+                          "(the model's kinematics, as the other engines)")
     sim.add_argument("--exudyn-sensors", metavar="DIR", default=None,
                      help="exudyn engine only: write Exudyn sensors (car body, frame and motor "
                           "accelerations, wheel-rail forces) to DIR/<sensor>.txt")
     sim.add_argument("--exudyn-solution", metavar="FILE", default=None,
-                     help="exudyn engine only: write Exudyn's solution file (every step; opens in "
-                          "exudyn's SolutionViewer)")
+                     help="exudyn engine only: write Exudyn's solution file (coordinates every "
+                          "1 ms; opens in exudyn's SolutionViewer)")
 
     an = sub.add_parser("animate", help="side-view animation of a run saved with --output .npz",
                         formatter_class=fmt)
@@ -381,7 +385,8 @@ def _simulate(args) -> int:
                                         _integer("--wheel-polygon", "ORDER", n),
                                         _float("--wheel-polygon", a)) for i, n, a in args.wheel_polygon),
                   **kw)
-    exudyn_only = {"--newton": args.newton, "--exudyn-sensors": args.exudyn_sensors,
+    exudyn_only = {"--newton": args.newton, "--kinematics": args.kinematics,
+                   "--exudyn-sensors": args.exudyn_sensors,
                    "--exudyn-solution": args.exudyn_solution}
     for option, value in exudyn_only.items():
         if value is not None and args.engine != "exudyn":
@@ -393,7 +398,7 @@ def _simulate(args) -> int:
         from .util.blas import single_thread
         from .engines.exudyn import build_system
         with single_thread():
-            system = build_system(sc)
+            system = build_system(sc, kinematics=args.kinematics or "exact")
             try:
                 res = system.solve(newton=args.newton or "accelerated", progress=progress,
                                    solution_file=args.exudyn_solution,
@@ -404,7 +409,8 @@ def _simulate(args) -> int:
             if path is not None:
                 print(f"wrote {path}", file=sys.stderr)
     else:
-        res = simulate(sc, engine=args.engine, progress=progress, newton=args.newton)
+        res = simulate(sc, engine=args.engine, progress=progress, newton=args.newton,
+                       kinematics=args.kinematics)
     res.inputs["parameter_sources"] = loaded.record()
     print(res.summary())
     for w in res.warnings:              # also in the JSON ("warnings", "outside_validity")

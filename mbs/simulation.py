@@ -20,19 +20,24 @@ DEFAULT_ENGINE = "exudyn"  # the multibody engine; Newmark is its independent cr
 
 
 def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,
-             progress: bool | None = None, newton: str | None = None) -> Result:
+             progress: bool | None = None, newton: str | None = None,
+             kinematics: str | None = None) -> Result:
     """Simulate ``scenario`` (default: Scenario()) with ``engine``; raises SolverError on failure.
 
     The time-domain engines return a Result (histories); ``engine="spectral"`` returns a
     SpectralResult (expected RMS values and PSDs of the linearised model, no histories).
     ``newton`` (exudyn engine only): "accelerated" (default) or "exudyn" (Exudyn's own Newton),
-    see docs/exudyn.md."""
+    see docs/exudyn.md. ``kinematics`` (exudyn engine only): "exact" (default, native Cartesian
+    spring-dampers) or "small-angle" (the other engines' kinematics)."""
     scenario = scenario or Scenario()
     if engine not in ENGINES:
         raise ParameterError(f"engine must be one of {ENGINES}, got {engine!r}")
     if newton is not None and engine != "exudyn":
         raise ParameterError(f"newton= selects the exudyn engine's Newton path; engine {engine!r} "
                              "has none")
+    if kinematics is not None and engine != "exudyn":
+        raise ParameterError(f"kinematics= selects the exudyn engine's suspension elements; engine "
+                             f"{engine!r} has the model's small-angle kinematics only")
     if engine != "spectral":
         check_memory(scenario)
     if progress is None:
@@ -53,8 +58,12 @@ def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,
         else:
             from .engines import exudyn
             q, qd, qdd, P, zr = exudyn.solve(model, progress=progress,
-                                             newton=newton or "accelerated")
-        return make_result(model, engine, q, qd, qdd, P, zr, start)
+                                             newton=newton or "accelerated",
+                                             kinematics=kinematics or "exact")
+        res = make_result(model, engine, q, qd, qdd, P, zr, start)
+        if engine == "exudyn":
+            res.inputs["kinematics"] = kinematics or "exact"
+        return res
 
 
 def memory_estimate(sc: Scenario) -> int:

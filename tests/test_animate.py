@@ -45,6 +45,6 @@ def test_exudyn_cli_writes_sensors_and_solution(tmp_path):
                  "--track", "rigid", "--quiet", "--exudyn-solution", str(sol),
                  "--exudyn-sensors", str(sens)]) == 0
     from exudyn.utilities import LoadSolutionFile
-    assert LoadSolutionFile(str(sol))["nRows"] == 41
+    assert LoadSolutionFile(str(sol))["nRows"] == 21          # a row per 1 ms of the 20 ms run
     assert (sens / "sensor_carbody_acc.txt").stat().st_size > 0
     assert (sens / "sensor_wheel_forces.txt").stat().st_size > 0

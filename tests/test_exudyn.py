@@ -3,9 +3,11 @@ the model as Exudyn items (extension by a user, sensors, solution file), failure
 (docs/exudyn.md).
 
 Both engines integrate the same model with the same Newmark scheme and solve each step's contact
-to convergence: every signal agrees to AGREEMENT. With ``kinematics="exact"`` (Cartesian
-spring-dampers between markers of geometrically exact rigid bodies) the model differs from the
-small-angle one by O(pitch^2): tested to fall with the square of the amplitude.
+to convergence. With ``kinematics="small-angle"`` (the model's own kinematics) every signal agrees
+to AGREEMENT; with the default ``kinematics="exact"`` (native Cartesian spring-dampers between
+markers of geometrically exact rigid bodies) the model differs from the small-angle one by
+O(pitch^2), tested to fall with the square of the amplitude, and every signal agrees to
+AGREEMENT_EXACT.
 """
 from __future__ import annotations
 
@@ -21,7 +23,8 @@ exu = pytest.importorskip("exudyn")
 from mbs.engines import exudyn as exudyn_engine  # noqa: E402
 from mbs.engines.exudyn import build_system  # noqa: E402
 
-AGREEMENT = 1e-6        # normalised RMS difference of histories
+AGREEMENT = 1e-6        # normalised RMS difference of histories, small-angle kinematics
+AGREEMENT_EXACT = 3e-5  # ... native connectors (the pitch signals differ by O(pitch^2))
 SIGNALS = ("motor1_z_acc", "carbody_z_acc", "wheel1_force")
 
 
@@ -32,17 +35,20 @@ def nrms(x, ref):
     return d / scale if scale > 0 else (0.0 if d == 0 else np.inf)
 
 
-def check_against(ref, res, floor=0.0):
+def check_against(ref, res, floor=0.0, bound=None):
     """Every signal of res against ref; floor (absolute, in the signal's unit) for signals
-    that are zero up to roundoff (at rest)."""
+    that are zero up to roundoff (at rest). The bound follows res's kinematics."""
     assert ref.signal_names() == res.signal_names()
+    if bound is None:
+        bound = AGREEMENT if res.inputs.get("kinematics", "small-angle") == "small-angle" \
+            else AGREEMENT_EXACT
     bad = {}
     for name in ref.signal_names():
         x, r = res.signal(name), ref.signal(name)
         if floor and np.sqrt(np.mean((x - r) ** 2)) <= floor:
             continue
         d = nrms(x, r)
-        if not d < AGREEMENT:
+        if not d < bound:
             bad[name] = d
     assert not bad, bad
 
@@ -57,14 +63,19 @@ def test_both_newton_paths_agree_with_newmark(motor, track):
     ~15x slower on the ballasted track, so it runs a shorter time there."""
     sc = Scenario(duration=0.3, motor=motor, track=track, seed=2)
     ref = simulate(sc, "newmark", progress=False)
-    check_against(ref, simulate(sc, "exudyn", progress=False))
+    res = simulate(sc, "exudyn", progress=False)
+    assert res.inputs["kinematics"] == "exact"
+    check_against(ref, res)
+    check_against(ref, simulate(sc, "exudyn", progress=False, kinematics="small-angle"))
     short = sc.replace(duration=0.1) if track == "ballasted" else sc
     ref_s = simulate(short, "newmark", progress=False) if short is not sc else ref
     check_against(ref_s, simulate(short, "exudyn", progress=False, newton="exudyn"))
+    if track == "rigid":
+        check_against(ref_s, simulate(short, "exudyn", progress=False, newton="exudyn",
+                                      kinematics="small-angle"))
     for name in SIGNALS[:2]:
         if np.any(ref.signal(name)):
-            assert nrms(simulate(sc, "exudyn", progress=False).signal(name),
-                        ref.signal(name)) < AGREEMENT
+            assert nrms(res.signal(name), ref.signal(name)) < AGREEMENT
 
 
 @pytest.mark.parametrize("case", ["flexible", "contact-loss"])
@@ -76,9 +87,11 @@ def test_flexible_carbody_and_contact_loss(case):
     else:
         sc = Scenario(speed_kmh=400.0, duration=0.3, irregularity="german-high", seed=7,
                       wavelengths=(0.1, 80.0), params=Parameters().replace(Kp=2e8))
-    for newton, duration in (("accelerated", 0.3), ("exudyn", 0.1)):
+    for newton, duration, kinematics in (("accelerated", 0.3, "exact"),
+                                         ("accelerated", 0.3, "small-angle"),
+                                         ("exudyn", 0.1, "exact")):
         run = sc.replace(duration=duration)
-        res = simulate(run, "exudyn", progress=False, newton=newton)
+        res = simulate(run, "exudyn", progress=False, newton=newton, kinematics=kinematics)
         check_against(simulate(run, "newmark", progress=False), res)
         if case == "contact-loss":
             assert np.sum(res.P == 0.0) > 0          # the wheels did lose contact
@@ -87,10 +100,12 @@ def test_flexible_carbody_and_contact_loss(case):
 @pytest.mark.parametrize("newton", ["accelerated", "exudyn"])
 def test_exact_kinematics_differs_by_the_geometry_alone(newton):
     """Cartesian spring-dampers between body markers: geometrically exact rotations against
-    the model's small-angle kinematics. The relative difference is O(pitch^2): ~1e-5 on the
-    motors' pitch (dynamic pitch ~1 mrad, lightly damped) and 10 x smaller amplitudes make it
-    ~100 x smaller (relative; a modelling error would stay the same). The bounce signals the
-    project reports stay within AGREEMENT."""
+    the model's small-angle kinematics. The relative difference is O(pitch^2) in the total
+    pitch, static beta0 (<= 3e-4 rad, the reference rotation) plus dynamic: ~3e-6 on the
+    motors' pitch at full amplitude (dynamic pitch ~1 mrad, lightly damped); at 10 x smaller
+    amplitude the dynamic part falls 100 x and the cross term beta0 * pitch (~1e-7) is what
+    stays (a modelling error would stay the same relative). The bounce signals the project
+    reports stay within AGREEMENT."""
     rel = []
     for scale in (1.0, 0.1):
         sc = Scenario(duration=0.3, track="rigid",
@@ -106,7 +121,7 @@ def test_exact_kinematics_differs_by_the_geometry_alone(newton):
             assert 1e-8 < rel[0] < 1e-4
             for name in SIGNALS:
                 assert nrms(res.signal(name), ref.signal(name)) < AGREEMENT, name
-    assert rel[0] > 30 * rel[1]
+    assert rel[0] > 10 * rel[1] and rel[1] < 3e-7
 
 
 def test_accelerated_path_factorises_once_and_converges_in_few_iterations():
@@ -127,77 +142,103 @@ def test_named_items():
     system = build_system(Scenario(duration=0.01, carbody="flexible"))
     it = system.items
     for name in ("carbody", "frame1", "frame2", "wheelset4", "motor3", "motor3_Km1", "motor3_Km2",
-                 "motor3_Kmb", "primary2", "secondary1", "carbody_bending1", "gravity_motor1",
+                 "motor3_Kmb", "primary2", "secondary1_upper", "carbody_bending1", "gravity_motor1",
                  "unbalance_motor1", "track", "rail_modes", "wheel_rail_contact"):
         assert name in it, name
     mbs = system.mbs
     assert mbs.GetObject(it["motor3"])["objectType"] == "RigidBody2D"
     assert mbs.GetMarker(it["motor3_Km1_lower"])["markerType"] == "BodyPosition"
     assert mbs.GetObject(it["wheelset4"])["objectType"] == "Mass1D"
-    assert mbs.GetObject(it["motor3_Km1"])["objectType"] == "GenericODE2"
+    for element in ("motor3_Km1", "motor3_Km2", "motor3_Kmb", "primary2"):
+        assert mbs.GetObject(it[element])["objectType"] == "ConnectorCartesianSpringDamper"
+    # the flexible car body's floor attachments: the one assembled matrix object
+    assert "secondary1" not in it and mbs.GetObject(it["suspension"])["objectType"] == "GenericODE2"
+    assert system.build.matrix_elements == ["secondary1", "secondary2"]
     assert mbs.GetLoad(it["gravity_motor1"])["loadType"] == "MassProportional"
     assert mbs.GetObject(it["carbody_bending1"])["objectType"] == "ConnectorCoordinateSpringDamper"
     gfx = system.build.rail_graphics(mbs, it["rail_line"])
     assert len(gfx) == 1
-    line = system.build.connector_graphics["motor3_Km1"](mbs, it["motor3_Km1"])
-    assert len(line) == 1
+    assert len(system.build.graphics["suspension"](mbs, it["suspension"])) == 2
+    assert set(system.build.graphics) == {"suspension", "rail_line"}    # no drawing per element
+    system.release()
+
+
+def test_small_angle_suspension_is_one_matrix_object():
+    system = build_system(Scenario(duration=0.01), kinematics="small-angle")
+    mbs, it = system.mbs, system.items
+    assert mbs.GetObject(it["suspension"])["objectType"] == "GenericODE2"
+    assert len(system.build.matrix_elements) == 18
+    assert not any(name in it for name in system.build.matrix_elements)
+    assert "motor3_Km1_upper" in it                      # the attachment markers stay
     system.release()
 
 
 @pytest.mark.parametrize("newton", ["accelerated", "exudyn"])
 def test_user_adds_a_mass_on_a_spring_to_the_car_body(newton):
-    """A 500 kg mass point on a vertical spring-damper under a car body marker, and a sensor
-    on it: its bounce must follow the car body's as the single-degree-of-freedom transfer
-    with the car body motion as base input (checked on the run itself: the residual of
-    m y'' + c (y' - yb') + k (y - yb) = -m g, yb the marker's displacement)."""
-    from exudyn.itemInterface import (LoadMassProportional, MarkerBodyMass, MarkerBodyPosition,
-                                      NodePoint2D, ObjectConnectorCartesianSpringDamper,
-                                      ObjectMassPoint2D, SensorBody, SensorMarker)
+    """A 300 kg mass point hung 1 m below a car body point on a 3e5 N/m spring-damper, built
+    from reference positions with Exudyn's own Create functions, and sensors on it. The
+    reference configuration is the static equilibrium, so the spring starts unloaded (with the
+    unloaded drawing as reference it started 0.6 m stretched: 60 x the mass's weight). Its
+    bounce must then follow m y'' + c (y' - yb') + k (y - yb) = -m g, yb the car body point's
+    displacement (checked on the run itself)."""
+    from exudyn.itemInterface import MarkerBodyPosition, SensorBody, SensorMarker, SensorObject
     sc = Scenario(duration=0.2 if newton == "accelerated" else 0.05, track="rigid")
     system = build_system(sc)
     mbs, it = system.mbs, system.items
-    m, k, c = 500.0, 2e6, 2e3
-    y_ref = mbs.GetNodeParameter(it["carbody_node"], "referenceCoordinates")[1] - 1.0
-    nd = mbs.AddNode(NodePoint2D(referenceCoordinates=[3.0, y_ref],
-                                 initialCoordinates=[0.0, -m * 9.81 / k - system.model.q0[0]]))
-    mass = mbs.AddObject(ObjectMassPoint2D(name="payload", nodeNumber=nd, mass=m))
+    m, k, c = 300.0, 3e5, 2e3
+    Ref, Pos = exu.ConfigurationType.Reference, exu.OutputVariableType.Position
+    p_car = mbs.GetObjectOutputBody(it["carbody"], Pos, localPosition=[3.0, 0, 0], configuration=Ref)
+    payload = mbs.CreateMassPoint(referencePosition=p_car - [0, 1.0, 0], mass=m,
+                                  gravity=[0, -9.81, 0], create2D=True)
+    mount = mbs.CreateCartesianSpringDamper(itemNumbers=[payload, it["carbody"]],
+                                            localPosition1=[3.0, 0, 0], stiffness=[k, k, 0],
+                                            damping=[c, c, 0], offset=[0, 1.0, 0])
     m_car = mbs.AddMarker(MarkerBodyPosition(bodyNumber=it["carbody"], localPosition=[3.0, 0.0, 0.0]))
-    m_pay = mbs.AddMarker(MarkerBodyPosition(bodyNumber=mass, localPosition=[0.0, 0.0, 0.0]))
-    mbs.AddObject(ObjectConnectorCartesianSpringDamper(
-        markerNumbers=[m_pay, m_car], stiffness=[k, k, 0], damping=[c, c, 0], offset=[0, 1.0, 0]))
-    mbs.AddLoad(LoadMassProportional(markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=mass)),
-                                     loadVector=[0, -9.81, 0]))
-    s_pos = mbs.AddSensor(SensorBody(bodyNumber=mass, storeInternal=True,
-                                     outputVariableType=exu.OutputVariableType.Displacement))
-    s_acc = mbs.AddSensor(SensorBody(bodyNumber=mass, storeInternal=True,
-                                     outputVariableType=exu.OutputVariableType.Acceleration))
-    s_vel = mbs.AddSensor(SensorBody(bodyNumber=mass, storeInternal=True,
-                                     outputVariableType=exu.OutputVariableType.Velocity))
-    s_car = mbs.AddSensor(SensorMarker(markerNumber=m_car, storeInternal=True,
-                                       outputVariableType=exu.OutputVariableType.Displacement))
-    s_carv = mbs.AddSensor(SensorMarker(markerNumber=m_car, storeInternal=True,
-                                        outputVariableType=exu.OutputVariableType.Velocity))
+    sensor = {}
+    for var in ("Displacement", "Velocity", "Acceleration"):
+        sensor[var] = mbs.AddSensor(SensorBody(bodyNumber=payload, storeInternal=True,
+                                               outputVariableType=getattr(exu.OutputVariableType, var)))
+    for var in ("Displacement", "Velocity"):
+        sensor["car" + var] = mbs.AddSensor(SensorMarker(
+            markerNumber=m_car, storeInternal=True,
+            outputVariableType=getattr(exu.OutputVariableType, var)))
+    s_force = mbs.AddSensor(SensorObject(objectNumber=mount, storeInternal=True,
+                                         outputVariableType=exu.OutputVariableType.Force))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = system.solve(newton=newton, progress=False)
     assert system.last_stats["newton"] == newton        # no fallback needed: not a track item
     assert not [w for w in caught if "accelerated" in str(w.message)]
-    y = mbs.GetSensorStoredData(s_pos)
-    a = mbs.GetSensorStoredData(s_acc)
-    v = mbs.GetSensorStoredData(s_vel)
-    yb = mbs.GetSensorStoredData(s_car)
-    vb = mbs.GetSensorStoredData(s_carv)
+    F = mbs.GetSensorStoredData(s_force)
+    assert np.abs(F[0, 1:]).max() < 1e-9 * m * 9.81      # unloaded at t = 0
+    assert np.abs(F[:, 2]).max() > 0.5 * m * 9.81        # ... and loaded by the fall
+    y, v, a = (mbs.GetSensorStoredData(sensor[n]) for n in ("Displacement", "Velocity", "Acceleration"))
+    yb, vb = mbs.GetSensorStoredData(sensor["carDisplacement"]), mbs.GetSensorStoredData(sensor["carVelocity"])
     assert y.shape[0] == sc.steps + 1
-    # the car body's reference rotation is its static pitch beta0 (docs/exudyn.md): the marker
-    # at local x = 3 m sits 3 sin(beta0) above the centre in the reference configuration
-    b0 = system.build.pitch0["carbody"]
-    resid = (m * a[1:, 2] + c * (v[1:, 2] - vb[1:, 2])
-             + k * (y[1:, 2] - yb[1:, 2] - 3.0 * np.sin(b0)) + m * 9.81)
+    resid = m * a[1:, 2] + c * (v[1:, 2] - vb[1:, 2]) + k * (y[1:, 2] - yb[1:, 2]) + m * 9.81
     assert np.abs(resid).max() < 1e-6 * m * 9.81
-    assert np.ptp(y[:, 2]) > 1e-6                        # it does move with the car body
-    # the marker follows the car body signal of the Result (y = -z + 3 m * pitch)
+    # the car body point follows the Result: displacement -(zc - zc0) + 3 (sin bc - sin bc0)
+    q0 = system.model.q0
     zc, bc = res.x[:, 0] + system.model.q_ref[0], res.x[:, 1] + system.model.q_ref[1]
-    assert np.abs(yb[:, 2] - (-zc + 3.0 * (np.sin(bc) - np.sin(b0)))).max() < 1e-9
+    assert np.abs(yb[:, 2] - (-(zc - q0[0]) + 3.0 * (np.sin(bc) - np.sin(q0[1])))).max() < 1e-9
+    system.release()
+
+
+def test_reference_configuration_is_the_static_equilibrium():
+    """Body nodes: reference = equilibrium (drawing height - z0, static pitch), initial
+    displacements zero; the Result still starts at the model's equilibrium."""
+    from mbs.physics.vehicle import DRAWING_HEIGHTS
+    sc = Scenario(duration=0.01)
+    system = build_system(sc)
+    mbs, it, p, q0 = system.mbs, system.items, sc.params, system.model.q0
+    names = list(system.model.vehicle.names)
+    ref = mbs.GetNodeParameter(it["carbody_node"], "referenceCoordinates")
+    assert ref[1] == pytest.approx(DRAWING_HEIGHTS["carbody"] + p.R - q0[names.index("zc")], abs=1e-12)
+    assert ref[2] == pytest.approx(q0[names.index("bc")], abs=1e-15)
+    for body in ("carbody", "frame1", "motor3", "wheelset2"):
+        assert not np.any(mbs.GetNodeParameter(it[f"{body}_node"], "initialCoordinates"))
+    res = system.solve(progress=False)
+    assert np.abs(res.x[0] + system.model.q_ref - q0).max() < 1e-12
     system.release()
 
 
@@ -224,18 +265,129 @@ def test_sensors_and_solution_file(tmp_path):
     sol = tmp_path / "run_solution.txt"
     res = system.solve(progress=False, solution_file=str(sol), sensors_dir=str(tmp_path / "s"))
     data = LoadSolutionFile(str(sol))
-    assert data["data"].shape[0] == sc.steps + 1
-    assert data["nRows"] == sc.steps + 1
+    every = 2                                            # 1 ms rows at dt = 0.5 ms
+    assert data["nRows"] == sc.steps // every + 1 == data["data"].shape[0]
     n_ode2 = data["columnsExported"][0]
-    assert n_ode2 == system.n_ode2
+    assert n_ode2 == system.n_ode2 and data["columnsExported"][1:3] == [0, 0]   # no v, a
     q = data["data"][:, 1:1 + n_ode2]
-    zm1 = res.x[:, 10] + system.model.q_ref[10]
-    assert np.abs(-q[:, system._veh_ltg[10]] - zm1).max() < 1e-12
+    assert np.allclose(data["data"][:, 0], res.t[::every], atol=1e-9)
+    zm1 = res.x[::every, 10] + system.model.q_ref[10]
+    i = system._veh_ltg[10]
+    assert np.abs(system._veh_offset[10] - q[:, i] - zm1).max() < 1e-8 * np.abs(zm1).max()
+    # the sensor files share the solution file's SOLUTION_DIGITS (8) significant digits
     acc = np.loadtxt(tmp_path / "s" / "sensor_motor1_acc.txt", comments="#", delimiter=",")
     assert acc.shape[0] == sc.steps + 1
-    assert np.abs(-acc[1:, 2] - res.signal("motor1_z_acc")[1:]).max() < 1e-9 * np.abs(acc[:, 2]).max()
+    assert np.abs(-acc[1:, 2] - res.signal("motor1_z_acc")[1:]).max() < 1e-7 * np.abs(acc[:, 2]).max()
     P = np.loadtxt(tmp_path / "s" / "sensor_wheel_forces.txt", comments="#", delimiter=",")
     assert np.abs(P[:, 1:5] - res.P).max() < 1e-6 * res.P.max()
+    system.release()
+
+
+def test_solution_file_of_the_default_run_fits_in_60_mb(tmp_path):
+    """Rows of a short run, scaled to the default 10 s run (1 ms rows, coordinates only)."""
+    sc = Scenario(duration=0.1)
+    system = build_system(sc)
+    sol = tmp_path / "sol.txt"
+    system.solve(progress=False, solution_file=str(sol))
+    lines = sol.read_text().splitlines()
+    rows = [ln for ln in lines if ln and not ln.startswith("#")]
+    assert len(rows) == 101
+    per_row = np.mean([len(r) + 1 for r in rows])
+    assert per_row * (10.0 / 1e-3 + 1) < 60e6
+    system.release()
+
+
+@pytest.mark.parametrize("call", ["method", "function", "changed-settings"])
+def test_solve_dynamic_gives_the_result_of_solve(call, tmp_path):
+    """Exudyn's own calls on the built system run what solve(newton="exudyn") runs: the
+    travelling window, the wheel positions and irregularity, the recorded histories."""
+    from exudyn.solver import SolveDynamic
+    sc = Scenario(duration=0.05, seed=3)
+    system = build_system(sc)
+    with pytest.raises(SolverError, match="not been solved"):
+        system.result()
+    ref = system.solve(newton="exudyn", progress=False)
+    if call == "method":
+        assert system.mbs.SolveDynamic(system.settings)
+    elif call == "function":
+        assert SolveDynamic(system.mbs, system.settings)
+    else:
+        system.settings.timeIntegration.verboseMode = 0
+        system.settings.solution.file.write = True
+        system.settings.solution.file.name = str(tmp_path / "sol.txt")
+        system.settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        assert system.mbs.SolveDynamic(system.settings)
+        assert (tmp_path / "sol.txt").stat().st_size > 0
+    res = system.result()
+    assert np.array_equal(res.x, ref.x) and np.array_equal(res.P, ref.P)
+    assert np.std(res.P[:, 0]) > 1e3             # the window moved under the wheels
+    system.release()
+
+
+def test_solve_dynamic_with_another_step_or_end_time_is_refused():
+    sc = Scenario(duration=0.02)
+    system = build_system(sc)
+    s = exu.SimulationSettings()
+    s.SetDictionary(system.settings.GetDictionary())
+    s.timeIntegration.numberOfSteps *= 2
+    with pytest.raises(Exception, match=r"runs at dt = 0\.0005 s"):
+        system.mbs.SolveDynamic(s)
+    with pytest.raises(SolverError, match="stopped at t = 0 s"):
+        system.result()
+    s.SetDictionary(system.settings.GetDictionary())
+    s.timeIntegration.endTime *= 2
+    s.timeIntegration.numberOfSteps *= 2
+    with pytest.raises(Exception, match=r"from 0 to 0\.02 s"):
+        system.mbs.SolveDynamic(s)
+    system.release()
+
+
+def test_force_sensor_on_every_suspension_element():
+    """A Force SensorObject on each connector: its change from t = 0 is the model's dynamic
+    connector force (the Result's motor force signals), and at t = 0 the hangers and the
+    bearing of a motor carry its weight."""
+    from mbs.analysis.motor_health import motor_force_connectors
+    sc = Scenario(duration=0.1, seed=1)
+    system = build_system(sc)
+    sensors = system.add_output_sensors()
+    names = system.connector_names()
+    assert len(names) == 18
+    res = system.solve(progress=False)
+    mbs = system.mbs
+    F = {n: mbs.GetSensorStoredData(sensors[f"sensor_{n}_force"])[:, 2] for n in names}
+    tags = {"Km1": "km1", "Km2": "km2", "Kmb": "bearing"}
+    for signal in motor_force_connectors(sc.params, sc.motor):
+        motor, tag = signal.split("_")[:2]
+        element = f"{motor}_{next(k for k, v in tags.items() if v == tag)}"
+        dyn, ref = F[element] - F[element][0], res.signal(signal) - res.signal(signal)[0]
+        assert np.abs(dyn + ref).max() < 1e-4 * np.abs(ref).max(), element
+    p = sc.params
+    from mbs.physics.vehicle import connectors
+    ends = {c.name: c.ends for c in connectors(p, system.model.vehicle.coords)}
+    for i in range(1, 5):
+        # Exudyn's connector force acts with opposite signs on its two markers [lower, upper]
+        weight = sum(F[e][0] * (1 if ends[e][1][0] == f"motor{i}" else -1)
+                     for e in (f"motor{i}_{k}" for k in tags))
+        assert abs(abs(weight) - p.Mm * 9.81) < 1e-6 * p.Mm * 9.81
+    system.release()
+
+
+def test_rail_is_drawn_under_the_wheels_at_the_state_shown():
+    """The rail line's deepest point under each wheel is where that wheel is, for the state
+    being shown (the visualization configuration), drawn at the bodies' scale."""
+    sc = Scenario(duration=0.2, irregularity="none", rotor_speed=0.0)
+    system = build_system(sc)
+    system.solve(progress=False)
+    mbs, it = system.mbs, system.items
+    line = np.array(system.build.rail_graphics(mbs, it["rail_line"])[0]["data"]).reshape(-1, 3)
+    x_wheels = [system.build.body_x[f"wheelset{i}"] for i in (1, 2)]
+    for xw in x_wheels:                      # the leading bogie's wheels lie in the window
+        near = np.abs(line[:, 0] - xw) < 1.0
+        assert near.any()
+        x_min = line[near][np.argmin(line[near, 1]), 0]
+        assert abs(x_min - xw) < 0.15, (x_min, xw)
+    # the deflection at the bodies' scale: of the order of the static rail deflection (< 5 mm)
+    assert 1e-5 < -line[:, 1].min() < 5e-3
     system.release()
 
 
@@ -386,3 +538,21 @@ def test_absolute_tolerance_is_the_residual_resolution():
     assert np.max(jump) > exudyn_engine.ABSOLUTE_TOLERANCE
     assert rho >= np.linalg.norm(jump) / 2
     assert rho < 1e-12 * model.P0
+
+
+def test_docs_code_runs_as_written():
+    """Every python code block of docs/exudyn.md, in order, in one namespace; then what the
+    extension block promises: the mount unloaded at t = 0 and loaded by the payload's fall."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "docs" / "exudyn.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2
+    ns: dict = {}
+    for block in blocks:
+        exec(compile(block, "docs/exudyn.md", "exec"), ns)
+    F = ns["F"]
+    assert F.shape[0] == ns["system"].scenario.steps + 1
+    assert np.abs(F[0, 1:]).max() < 1e-9 * 300 * 9.81
+    assert np.abs(F[:, 2]).max() > 0.5 * 300 * 9.81
+    ns["system"].release()

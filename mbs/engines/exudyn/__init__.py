@@ -5,6 +5,7 @@
     system = build_system(Scenario(duration=1.0))
     system.items["carbody"]          # Exudyn object index of the car body
     res = system.solve()             # or solve(newton="exudyn"): Exudyn's own Newton
+    system.mbs.SolveDynamic(system.settings); res = system.result()    # the same, Exudyn's way
 
 Modules: ``items`` (the named Exudyn items: rigid bodies, spring-dampers, loads, the track
 substructure and the wheel-rail contact), ``newton`` (the contact's user force and Jacobian and
@@ -54,22 +55,23 @@ from .system import (ABSOLUTE_TOLERANCE, KINEMATICS, NEWTON_OPTIONS, Accelerated
                      ExudynSystem, residual_resolution)
 
 
-def build_system(scenario, kinematics: str = "small-angle") -> ExudynSystem:
-    """The Exudyn model of a Scenario (mbs.physics.scenario.Scenario), ready to extend and ``solve()``.
+def build_system(scenario, kinematics: str = "exact") -> ExudynSystem:
+    """The Exudyn model of a Scenario (mbs.physics.scenario.Scenario), ready to extend and to
+    solve by ``system.solve()`` or Exudyn's ``SolveDynamic(system.settings)``.
 
-    kinematics: "small-angle" (the model's, every engine's: suspension elements as spring-damper
-    objects over the bodies' coordinates) or "exact" (Cartesian spring-dampers between the
-    attachment markers of the geometrically exact rigid bodies; docs/exudyn.md)."""
+    kinematics: "exact" (default: native Cartesian spring-dampers between the attachment markers
+    of the geometrically exact rigid bodies) or "small-angle" (the other engines' kinematics:
+    the suspension as one spring-damper object over the bodies' coordinates); docs/exudyn.md."""
     from ...physics.scenario import build
     return ExudynSystem(build(scenario), kinematics)
 
 
 def solve(model, progress: bool = True, newton: str = "accelerated", solution_file=None,
-          sensors_dir=None):
+          sensors_dir=None, kinematics: str = "exact"):
     """Integrate a CoupledModel in Exudyn. Returns (q, qd, qdd, P, zr) like the Newmark engine."""
     if newton not in NEWTON_OPTIONS:
         raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
-    system = ExudynSystem(model)
+    system = ExudynSystem(model, kinematics)
     try:
         if sensors_dir is not None:
             system.add_output_sensors(sensors_dir)

@@ -9,24 +9,29 @@ beta (nose-up). The vehicle does not advance in Exudyn's frame: the track window
   No item acts horizontally (springs and loads are vertical), so x stays exactly zero without a
   constraint, and the system stays an ODE (no Lagrange multipliers in the iteration matrix).
 * Wheelsets (bounce only in the model): ``Node1D`` + ``ObjectMass1D`` moving along y.
+* Reference configuration: the static equilibrium. Each body node's reference coordinates are
+  its equilibrium position and pitch (y = drawing height - z0, theta = beta0), its initial
+  displacements zero: a marker, a body or a spring a user adds from reference positions sits
+  where the vehicle stands and starts unloaded (docs/exudyn.md, "Extending the model").
 * Suspension elements: ``MarkerBodyPosition`` markers at each element's attachment points
-  (``<element>_upper``, ``<element>_lower``) and, with ``kinematics="exact"``, an
-  ``ObjectConnectorCartesianSpringDamper`` between them (stiffness and damping on y only):
-  geometrically exact, it differs from the model's small-angle kinematics by O(pitch^2).
-  The default ``kinematics="small-angle"`` is the model itself: each element an
-  ``ObjectGenericODE2`` spring-damper k w w^T, c w w^T over the nodes of the bodies it joins,
-  w its elongation weights (z - x beta at each end).
+  (``<element>_upper``, ``<element>_lower``) and, with the default ``kinematics="exact"``, an
+  ``ObjectConnectorCartesianSpringDamper`` between them (stiffness and damping on y only, the
+  offset its unloaded length): geometrically exact, it differs from the model's small-angle
+  kinematics by O(pitch^2). ``kinematics="small-angle"`` is the model itself: one
+  ``ObjectGenericODE2`` ``suspension`` holding the assembled K = sum k w w^T, C = sum c w w^T over
+  the vehicle's nodes, w each element's elongation weights (z - x beta at each end).
 * Flexible car body: its bending coordinates are a ``NodeGenericODE2`` (modal mass Mc each, an
   ``ObjectGenericODE2``), each mode's own stiffness and damping a
   ``ObjectConnectorCoordinateSpringDamper`` to ground. The secondary suspension then attaches to
-  the deformed floor, a combination of rigid and modal coordinates that no marker provides: it is
-  an ``ObjectGenericODE2`` spring-damper (k w w^T, c w w^T over car body, bending and frame
+  the deformed floor, a combination of rigid and modal coordinates that no marker provides: it
+  joins the assembled ``suspension`` object (k w w^T, c w w^T over car body, bending and frame
   coordinates).
 * Gravity ``LoadMassProportional``; rotor unbalance ``LoadForceVector`` with a user function.
 * Track window: a user-force substructure (``TrackSubstructure``): generic ODE2 nodes and
   objects over the window's block-diagonal basis; the wheel-rail contact is an
   ``ObjectGenericODE2`` over [rail modes, wheelsets] whose user force is the Hertz contact at
-  the moving wheel positions and whose Jacobian user function returns A^T diag(k_t) A.
+  the moving wheel positions and whose Jacobian user function returns A^T diag(k_t) A. Both take
+  the step from the time they are called at, so any solver call sees the right wheel positions.
 """
 from __future__ import annotations
 
@@ -42,7 +47,6 @@ from . import newton as kn
 # Heights (m) of the body reference points above the wheel centres: they place the drawing
 # only (every element acts vertically, so no force depends on them).
 HEIGHT = DRAWING_HEIGHTS
-EXAGGERATION = 100.0        # graphics: displacements of the drawn rail line, times this
 
 
 def _kind(body: str) -> str:
@@ -126,10 +130,11 @@ class ModelItems:
     """Builds the items of one coupled model into ``mbs``; keeps what the solver needs.
 
     ``coord_map``: for each vehicle coordinate q_i of the model (``vehicle.names``), the node and
-    the node coordinate holding it and the sign (model = sign * Exudyn).
+    the node coordinate holding it and the sign; model = sign * Exudyn displacement + offset
+    (``coord_offset``: the equilibrium value for body coordinates, whose reference it is).
     """
 
-    def __init__(self, exu, mbs, model, kinematics: str = "small-angle"):
+    def __init__(self, exu, mbs, model, kinematics: str = "exact"):
         from exudyn.itemInterface import (LoadForceVector, LoadMassProportional,
                                           MarkerBodyMass, MarkerBodyPosition, MarkerNodeCoordinate,
                                           Node1D, NodeGenericODE2, NodePointGround,
@@ -143,6 +148,7 @@ class ModelItems:
         self.exu, self.mbs, self.model = exu, mbs, model
         self.kinematics = kinematics
         sc, veh, p = model.scenario, model.vehicle, model.scenario.params
+        self.h = sc.dt
         self.items: dict[str, int] = {}
         items = self.items
         names = list(veh.names)
@@ -153,27 +159,27 @@ class ModelItems:
         self.coord_map: dict[str, tuple[int, int, float]] = {}
         self.node_size: dict[int, int] = {}
         self.coord_offset: dict[str, float] = {}    # model = sign * Exudyn + offset
-        self.pitch0: dict[str, float] = {}          # reference rotation of each rigid body
-        self.connector_graphics: dict = {}          # drawing user functions of matrix connectors
+        self.graphics: dict = {}                     # Python drawing functions, by item name
 
         items["ground"] = ground = mbs.AddObject(ObjectGround(
             name="ground", visualization=VObjectGround(graphicsData=[
-                gfx.Lines([[-p.Lcar, 0, 0], [p.Lcar, 0, 0]], color=gfx.color.grey)])))
-        # --- bodies -----------------------------------------------------------------------
+                gfx.Lines([[-p.Lcar, -p.R, 0], [p.Lcar, -p.R, 0]], color=gfx.color.grey)])))
+        # --- bodies: reference = the static equilibrium, initial displacements zero ----------
         self.body_item, self.body_kind = {}, {}
         lumped = sc.motor == "lumped"
         for body in bodies(p):
             if body.name not in remaining:
                 continue
             kind = _kind(body.name)
-            y_ref = HEIGHT[kind]
+            y_ref = HEIGHT[kind] + p.R          # unloaded height of the reference point
             iz = names.index(veh.coords[body.z])
+            z0 = float(q0[iz])
             if kind == "wheelset":
-                nd = mbs.AddNode(Node1D(name=body.name, referenceCoordinates=[0.0],
-                                        initialCoordinates=[-q0[iz]], initialVelocities=[0.0]))
+                nd = mbs.AddNode(Node1D(name=body.name, referenceCoordinates=[-z0],
+                                        initialCoordinates=[0.0], initialVelocities=[0.0]))
                 ob = mbs.AddObject(ObjectMass1D(
                     name=body.name, nodeNumber=nd, mass=body.mass,
-                    referencePosition=[body_x[body.name], y_ref + p.R, 0.0],
+                    referencePosition=[body_x[body.name], y_ref, 0.0],
                     referenceRotation=[[0, -1, 0], [1, 0, 0], [0, 0, 1]],     # local x -> global y
                     visualization=VObjectMass1D(graphicsData=[
                         gfx.Circle(radius=p.R, color=gfx.color.darkgrey)])))
@@ -186,21 +192,19 @@ class ModelItems:
                     for d in self._frame_motors(p, body.name):
                         mass += p.Mm
                         inertia += p.Jm + p.Mm * d * d
-                size = self._box(p, kind)
-                # reference rotation: the initial (static) pitch, so that the rotation the
-                # markers see is the dynamic one (see pitch0)
-                beta0 = self.pitch0[body.name] = float(q0[ib])
+                beta0 = float(q0[ib])
                 nd = mbs.AddNode(NodeRigidBody2D(
-                    name=body.name, referenceCoordinates=[body_x[body.name], y_ref + p.R, beta0],
-                    initialCoordinates=[0.0, -q0[iz], 0.0], initialVelocities=[0.0, 0.0, 0.0]))
+                    name=body.name, referenceCoordinates=[body_x[body.name], y_ref - z0, beta0],
+                    initialCoordinates=[0.0, 0.0, 0.0], initialVelocities=[0.0, 0.0, 0.0]))
                 ob = mbs.AddObject(ObjectRigidBody2D(
                     name=body.name, nodeNumber=nd, mass=mass, inertia=inertia,
                     visualization=VObjectRigidBody2D(graphicsData=[
-                        gfx.Brick(size=size, color=_COLOR[kind])])))
+                        gfx.Brick(size=self._box(p, kind), color=_COLOR[kind])])))
                 self.coord_map[names[iz]] = (nd, 1, -1.0)
                 self.node_size[nd] = 3
                 self.coord_map[names[ib]] = (nd, 2, 1.0)
                 self.coord_offset[names[ib]] = beta0
+            self.coord_offset[names[iz]] = z0
             items[body.name] = ob
             items[f"{body.name}_node"] = nd
             self.body_item[body.name] = ob
@@ -209,6 +213,7 @@ class ModelItems:
                 name=f"gravity_{body.name}", markerNumber=mm, loadVector=[0.0, -GRAVITY, 0.0]))
 
         # --- flexible car body: bending coordinates (modal mass Mc), own springs to ground ---
+        # (modal coordinates, not positions: they start at their static values, reference 0)
         bend = [i for i, n in enumerate(names) if n.startswith("qc")]
         self.bending_node = None
         if bend:
@@ -228,6 +233,7 @@ class ModelItems:
 
         # --- suspension connectors --------------------------------------------------------
         active = {c.name: c for c in veh.connectors}
+        matrix_elements = []        # (connector, (lower marker, upper marker)) held as K, C
         for con in connectors(p, veh.coords):
             if con.name not in active:
                 continue
@@ -245,15 +251,17 @@ class ModelItems:
             m_lo, y_lo = self._marker(lower, xl, ground, remaining, p, MarkerBodyPosition)
             items[f"{con.name}_upper"], items[f"{con.name}_lower"] = m_up, m_lo
             if kinematics == "small-angle" or (bend and "carbody" in (upper, lower)):
-                items[con.name] = self._matrix_connector(active[con.name], (m_lo, m_up))
+                matrix_elements.append((active[con.name], (m_lo, m_up)))
                 continue
-            # markers [lower, upper]: the force k (y_upper - y_lower - offset) acts up on the
-            # upper body; offset: the connector is unstressed in the reference configuration
-            offset = y_up - y_lo
+            # markers [lower, upper]: Exudyn's force k (y_upper - y_lower - offset) pulls the
+            # markers together; offset = the unloaded distance, so the equilibrium preload is
+            # the model's static elongation
             items[con.name] = mbs.AddObject(ObjectConnectorCartesianSpringDamper(
                 name=con.name, markerNumbers=[m_lo, m_up], stiffness=[0.0, con.k, 0.0],
-                damping=[0.0, con.c, 0.0], offset=[0.0, offset, 0.0],
+                damping=[0.0, con.c, 0.0], offset=[0.0, y_up - y_lo, 0.0],
                 visualization=VObjectConnectorCartesianSpringDamper(drawSize=0.06)))
+        if matrix_elements:
+            items["suspension"] = self._matrix_suspension(matrix_elements)
 
         # --- rotor unbalance: a vertical force Mm e w^2 cos(w t) at each motor's centre -------
         F, omega = model.unbalance, sc.omega
@@ -274,6 +282,7 @@ class ModelItems:
         self.has_contact = model.has_contact
         self.cache = {"k": -1, "Z": np.zeros((4, self.NM)), "zv": np.zeros(4)}
         self.mode = {"jacobian": True}
+        self.wheel_z0 = np.zeros(4)
         if self.has_contact:
             self._add_contact(exu, mbs, ObjectGenericODE2)
             self._add_rail_graphics(exu, mbs, gfx, ObjectGround, VObjectGround, p)
@@ -301,60 +310,61 @@ class ModelItems:
 
     def _marker(self, body, x, ground, remaining, p, MarkerBodyPosition):
         """A position marker at offset x (m) ahead of a body's centre, on the body that carries
-        the point, and the height (m) the point has with the body at zero pitch.
-
-        A rigid body's reference rotation is its initial pitch beta0 (a motor's static pitch is
-        a few mrad), the marker's local position is rotated back by beta0 so that the point lies
-        at x ahead of the centre in the reference configuration. The geometric nonlinearity
-        the markers see (sin and cos of the rotation) is then that of the dynamic pitch alone:
-        with beta0 in it, the points' lever arms would be cos(beta0) shorter, a stiffness
-        change of beta0^2 (~1e-5) against the model's small-angle kinematics."""
+        the point, and the height (m) of the point in the unloaded vehicle (z = 0, beta = 0).
+        The marker turns with its body from the static pitch on, like every marker a user adds
+        (the static pitches are below 3e-4 rad: the lever arms differ from x by < 1e-7)."""
         host, xl = self._host(body, x, remaining, p)
         if host is None:
             y = HEIGHT[_kind(body)] + p.R
             return self.mbs.AddMarker(MarkerBodyPosition(
                 bodyNumber=ground, localPosition=[xl, y, 0.0])), y
-        b0 = self.pitch0.get(host, 0.0)
         return (self.mbs.AddMarker(MarkerBodyPosition(
-            bodyNumber=self.body_item[host],
-            localPosition=[xl * np.cos(b0), -xl * np.sin(b0), 0.0])),
-            HEIGHT[_kind(host)] + p.R - xl * b0)
+            bodyNumber=self.body_item[host], localPosition=[xl, 0.0, 0.0])),
+            HEIGHT[_kind(host)] + p.R)
 
-    def _matrix_connector(self, con, markers):
-        """A spring-damper k w w^T, c w w^T over the coordinates of the bodies it joins (small-
-        angle kinematics, or a flexible car body's floor), drawn as a line between its markers."""
+    def _matrix_suspension(self, elements):
+        """One ``ObjectGenericODE2`` holding sum k w w^T and sum c w w^T of the elements (small-
+        angle kinematics, or a flexible car body's floor) over the nodes they join, drawn as a
+        line between each element's markers by one graphics function."""
         from exudyn.itemInterface import ObjectGenericODE2, VObjectGenericODE2
         import exudyn.graphics as gfx
         exu = self.exu
-
-        def draw(mbs_, item):
-            pts = [list(mbs_.GetMarkerOutput(m, exu.OutputVariableType.Position,
-                                             configuration=exu.ConfigurationType.Visualization))
-                   for m in markers]
-            return [gfx.Lines(pts, color=gfx.color.black)]
-        self.connector_graphics[con.name] = draw
         names = list(self.model.vehicle.names)
-        used = [n for n in names if con.w[names.index(n)] != 0.0]
         nodes = []
-        for n in used:
-            nd = self.coord_map[n][0]
-            if nd not in nodes:
-                nodes.append(nd)
-        sizes = self.node_size
+        for con, _ in elements:
+            for n in names:
+                nd = self.coord_map[n][0]
+                if con.w[names.index(n)] != 0.0 and nd not in nodes:
+                    nodes.append(nd)
         start, off = 0, {}
         for nd in nodes:
             off[nd] = start
-            start += sizes[nd]
-        w = np.zeros(start)
-        e0 = 0.0        # elongation of the Exudyn coordinates' zero (the reference pitch)
-        for n in used:
-            nd, j, s = self.coord_map[n]
-            w[off[nd] + j] = s * con.w[names.index(n)]
-            e0 += con.w[names.index(n)] * self.coord_offset.get(n, 0.0)
+            start += self.node_size[nd]
+        K, C, f = np.zeros((start, start)), np.zeros((start, start)), np.zeros(start)
+        for con, _ in elements:
+            w = np.zeros(start)
+            e0 = 0.0    # elongation at zero Exudyn displacements (the static equilibrium)
+            for i, n in enumerate(names):
+                if con.w[i] == 0.0:
+                    continue
+                nd, j, s = self.coord_map[n]
+                w[off[nd] + j] = s * con.w[i]
+                e0 += con.w[i] * self.coord_offset.get(n, 0.0)
+            K += con.k * np.outer(w, w)
+            C += con.c * np.outer(w, w)
+            f -= con.k * e0 * w
+        markers = [m for _, m in elements]
+
+        def draw(mbs_, item):
+            cfg = exu.ConfigurationType.Visualization
+            return [gfx.Lines([list(mbs_.GetMarkerOutput(m, exu.OutputVariableType.Position,
+                                                         configuration=cfg)) for m in pair],
+                              color=gfx.color.black) for pair in markers]
+        self.graphics["suspension"] = draw
+        self.matrix_elements = [con.name for con, _ in elements]
         return self.mbs.AddObject(ObjectGenericODE2(
-            name=con.name, nodeNumbers=nodes, massMatrix=np.zeros((start, start)),
-            stiffnessMatrix=con.k * np.outer(w, w), dampingMatrix=con.c * np.outer(w, w),
-            forceVector=list(-con.k * e0 * w),
+            name="suspension", nodeNumbers=nodes, massMatrix=np.zeros((start, start)),
+            stiffnessMatrix=K, dampingMatrix=C, forceVector=list(f),
             visualization=VObjectGenericODE2(graphicsDataUserFunction=draw)))
 
     # --- contact ----------------------------------------------------------------------------
@@ -367,20 +377,26 @@ class ModelItems:
         NM = self.NM
         self.w_loc = np.arange(NM, NM + 4, dtype=np.int64)
         self.wsign = np.array([self.coord_map[n][2] for n in wheel_names])
+        # the wheel coordinates are displacements from the equilibrium: the compression
+        # s x_w - zv - Z u gets the wheels' static z0 through zv (load_step)
+        self.wheel_z0 = np.array([self.coord_offset.get(n, 0.0) for n in wheel_names])
         self.r_loc = np.arange(NM, dtype=np.int64)
         self.wheel_names = wheel_names
         n_int = NM + 4
         G, cache, mode = self.model.G, self.cache, self.mode
         w_loc, wsign, r_loc = self.w_loc, self.wsign, self.r_loc
         zero = np.zeros((n_int, n_int))
+        at = self.at
 
         def force(mbs_, t, item, q, q_t):
+            at(t)
             return kn.contact_force(np.asarray(q, dtype=float), w_loc, wsign, r_loc, cache["zv"],
                                     cache["Z"], G)
 
         def jacobian(mbs_, t, item, q, q_t, f_ode2, f_ode2_t):
             if not mode["jacobian"]:
                 return zero     # the accelerated update applies the contact exactly
+            at(t)
             return kn.contact_jacobian(np.asarray(q, dtype=float), w_loc, wsign, r_loc,
                                        cache["zv"], cache["Z"], G, f_ode2)
 
@@ -390,36 +406,58 @@ class ModelItems:
             forceUserFunction=force, jacobianUserFunction=jacobian))
 
     def _add_rail_graphics(self, exu, mbs, gfx, ObjectGround, VObjectGround, p):
-        """The rail drawn as its deflected line under the window (deflection x EXAGGERATION)."""
-        model, cache = self.model, self.cache
+        """The rail drawn as its deflected line under the window, at the scale of the bodies,
+        from the state being shown (its time gives the window's position)."""
+        model = self.model
         x_lead = self.body_x["wheelset1"]
         state = {"ltg": None}
         xs = np.linspace(0.0, model.track.L, 200) if self.track is not None else None
+        n_steps = model.xi.shape[0] - 1
 
         def draw(mbs_, item):
-            k = max(cache["k"], 0)
+            cfg = exu.ConfigurationType.Visualization
             if self.track is None:
                 return [gfx.Lines([[-p.Lcar, 0, 0], [p.Lcar, 0, 0]], color=gfx.color.black)]
             if state["ltg"] is None:
                 state["ltg"] = self.track.ltg(mbs_)[:self.NM]
-            u = np.asarray(mbs_.systemData.GetODE2Coordinates(
-                configuration=exu.ConfigurationType.Visualization))[state["ltg"]]
+            k = min(max(int(round(mbs_.systemData.GetTime(cfg) / self.h)), 0), n_steps)
+            u = np.asarray(mbs_.systemData.GetODE2Coordinates(configuration=cfg))[state["ltg"]]
             z = self.track.modes(xs) @ u
             x0 = x_lead - model.xi[k, 0]
-            pts = [[x0 + x, -EXAGGERATION * zz, 0.0] for x, zz in zip(xs, z)]
-            return [gfx.Lines(pts, color=gfx.color.black)]
+            return [gfx.Lines([[x0 + x, -zz, 0.0] for x, zz in zip(xs, z)], color=gfx.color.black)]
 
-        self.rail_graphics = draw
+        self.rail_graphics = self.graphics["rail_line"] = draw
         self.items["rail_line"] = mbs.AddObject(ObjectGround(
             name="rail_line", visualization=VObjectGround(graphicsDataUserFunction=draw)))
+
+    def step_of(self, t: float) -> int:
+        """The step k whose end time is t (s); a time between steps or past the scenario is an
+        error (the settings were changed to another step size or end time)."""
+        k = int(round(t / self.h))
+        n = self.model.xi.shape[0] - 1
+        if abs(t - k * self.h) > 1e-6 * self.h or not 0 <= k <= n:
+            raise ValueError(
+                f"the Exudyn model of this scenario runs at dt = {self.h:g} s from 0 to "
+                f"{n * self.h:g} s (its track window, wheel positions and irregularity are "
+                f"given per step); the solver asked for t = {t:.9g} s: keep "
+                "timeIntegration.numberOfSteps and endTime of system.settings, or build the "
+                "system from a Scenario with the dt and duration wanted")
+        return k
+
+    def at(self, t: float) -> None:
+        """Make the contact data those of time t (a step end)."""
+        if t != self.cache.get("t"):
+            self.load_step(self.step_of(t))
+            self.cache["t"] = t
 
     def load_step(self, k: int):
         """Cache the time-dependent contact data of step k (the end of the step being solved)."""
         m, c = self.model, self.cache
         if self.NM:
             c["Z"] = self.track.modes(m.xi[k])
-        c["zv"] = m.zv[k]
+        c["zv"] = m.zv[k] - self.wheel_z0
         c["k"] = k
+        c["t"] = k * self.h
 
 
 _COLOR = {"carbody": [0.55, 0.7, 0.9, 1.0], "frame": [0.9, 0.6, 0.3, 1.0],

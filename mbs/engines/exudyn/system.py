@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import time
 import warnings
 
 import numpy as np
@@ -14,11 +15,18 @@ from . import newton as kn
 from .items import ModelItems
 
 NEWTON_OPTIONS = ("accelerated", "exudyn")
-KINEMATICS = ("small-angle", "exact")   # suspension elements: the model's, or markers' exact
+KINEMATICS = ("exact", "small-angle")   # suspension elements: native connectors between
+                                        # markers (default), or the model's small-angle matrix
 PROGRESS_EVERY = 500          # steps between progress-bar updates
 RELATIVE_TOLERANCE = 1e-8     # Exudyn's Newton test: |r| <= 1e-8 |r_0| (r_0: the step's predictor)
-EXUDYN_RELATIVE_TOLERANCE = 1e-10   # newton="exudyn": its modified Newton stops short of the
-                                    # exact step, 1e-8 left 2e-5 nRMS in the wheelset accelerations
+# newton="exudyn": Exudyn's modified Newton, allowed 20 iterations on one Jacobian before it
+# refactorises (its default 8 made it refactorise every 1.5 steps): with the relative tolerance
+# 1e-8 the same agreement with Newmark as 1e-10 with the default, at 0.54 x the wall time
+# (docs/exudyn.md, "Speed")
+EXUDYN_RELATIVE_TOLERANCE = 1e-8
+EXUDYN_MODIFIED_ITERATIONS = 20
+SOLUTION_PERIOD = 1e-3              # s between rows of the solution file
+SOLUTION_DIGITS = 8                 # digits of its numbers (1e-8 relative: far below the drawing)
 ABSOLUTE_TOLERANCE = 1e-10    # ... or |r| <= this (N), raised to the residual's resolution
 OUTPUT_SENSORS = ("carbody", "frame1", "frame2", "motor1", "motor2", "motor3", "motor4")
 
@@ -28,15 +36,24 @@ class AcceleratedNewtonUnavailable(RuntimeError):
 
 
 class ExudynSystem:
-    """The coupled model of one scenario as named Exudyn items.
+    """The coupled model of one scenario as named Exudyn items, ready to solve any way.
 
     ``SC`` (SystemContainer), ``mbs`` (MainSystem), ``items`` (item name -> Exudyn index of its
-    object, node, marker or load), ``model`` (mbs.physics.scenario.CoupledModel). Add bodies, connectors,
-    loads or sensors through ``mbs`` as in any Exudyn model, then call ``solve()``; the system
-    is kept after the run (its sensors hold their data).
+    object, node, marker, load or sensor), ``model`` (mbs.physics.scenario.CoupledModel),
+    ``settings`` (the exudyn.SimulationSettings of the scenario: step, Newmark beta and gamma,
+    Newton tolerances). Everything a run needs is installed when the system is built: the pre-
+    step function that moves the track window, the contact's user force at the wheel positions
+    of the time it is called at, and the post-step function that records the histories. So
+
+        system.mbs.SolveDynamic(system.settings)        # or exudyn.solver.SolveDynamic(...)
+        res = system.result()                           # the Result of the last run
+
+    gives what ``system.solve(newton="exudyn")`` gives. Add bodies, connectors, loads or sensors
+    through ``mbs`` as in any Exudyn model (the reference configuration is the static
+    equilibrium); the system is kept after a run (its sensors hold their data).
     """
 
-    def __init__(self, model, kinematics: str = "small-angle"):
+    def __init__(self, model, kinematics: str = "exact"):
         import exudyn as exu
         if kinematics not in KINEMATICS:
             raise ParameterError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
@@ -46,15 +63,31 @@ class ExudynSystem:
         self.build = ModelItems(exu, self.mbs, model, kinematics)
         self.kinematics = kinematics
         self.items = self.build.items
+        _side_view(self.SC, model.scenario.params)
         self.mbs.Assemble()
+        self._maps()
+        self._interrupt = False
+        self._bar = None
+        self._shift_done = 0
+        self._reached = -1                  # last step recorded by the current/last run
+        n = self.scenario.steps
+        nv = model.vehicle.n
+        self._hist = {"q": np.empty((n + 1, nv)), "v": np.empty((n + 1, nv)),
+                      "a": np.empty((n + 1, nv)), "P": np.zeros((n + 1, 4)),
+                      "zr": np.zeros((n + 1, 4))}
+        self._install_step_functions()
+        self.settings = self.simulation_settings("exudyn")
         self.last_stats: dict = {}
 
     # --- outputs ----------------------------------------------------------------------------
     def add_output_sensors(self, directory: str | None = None) -> dict:
-        """Sensors for the reported outputs: vertical acceleration (Exudyn y, up: minus the
-        model's z) of car body, frames and motors at their centres, and the four wheel-rail
-        forces (N). Written to ``directory/<name>.txt`` if given. Returns {name: sensor}."""
-        from exudyn.itemInterface import SensorBody, SensorUserFunction
+        """Exudyn sensors for the reported outputs: vertical acceleration (Exudyn y, up: minus
+        the model's z) of car body, frames and motors at their centres, a Force SensorObject on
+        every suspension connector (N, Exudyn's [x, y, z]: k (elongation - unloaded length) +
+        c elongation rate, the static preload included), and the four wheel-rail forces (N,
+        a user sensor: the contact is no connector). Written to ``directory/<name>.txt`` if
+        given. Returns {name: sensor}."""
+        from exudyn.itemInterface import SensorBody, SensorObject, SensorUserFunction
         exu, mbs, b = self.exu, self.mbs, self.build
         out = {}
         if directory is not None:
@@ -69,6 +102,11 @@ class ExudynSystem:
                 out[name] = mbs.AddSensor(SensorBody(
                     name=name, bodyNumber=b.body_item[body], localPosition=[0, 0, 0],
                     outputVariableType=exu.OutputVariableType.Acceleration, **target(name)))
+        for element in self.connector_names():
+            name = f"sensor_{element}_force"
+            out[name] = mbs.AddSensor(SensorObject(
+                name=name, objectNumber=self.items[element],
+                outputVariableType=exu.OutputVariableType.Force, **target(name)))
         if b.has_contact:
             def wheel_forces(mbs_, t, sensor_numbers, factors, configuration):
                 x = np.asarray(mbs_.systemData.GetODE2Coordinates(configuration=configuration))
@@ -83,25 +121,101 @@ class ExudynSystem:
         self.items.update(out)
         return out
 
+    def connector_names(self) -> list:
+        """The suspension elements that are Exudyn connectors (a Force SensorObject works on
+        each): all of them with kinematics="exact", except a flexible car body's floor
+        attachments (held in the assembled ``suspension`` object)."""
+        held = set(getattr(self.build, "matrix_elements", ()))
+        return [c.name for c in self.model.vehicle.connectors
+                if c.name in self.items and c.name not in held
+                and not c.name.startswith("carbody_bending")]
+
     def compressions(self, x: np.ndarray) -> np.ndarray:
         """Contact compressions (m) for the global coordinate vector x at the cached step."""
         c = self.build.cache
         return kn.compressions(x, self._wheel_g, self.build.wsign, self._rail_g, c["zv"], c["Z"])
 
+    def result(self):
+        """The Result (as ``mbs.simulate`` gives it) of the last completed run, whichever call
+        ran it: ``solve()``, ``mbs.SolveDynamic`` or ``exudyn.solver.SolveDynamic``."""
+        from ...analysis.results import make_result
+        n = self.scenario.steps
+        if self._reached != n:
+            raise SolverError(
+                "no complete run to report: " + ("the system has not been solved yet" if
+                                                 self._reached < 0 else
+                                                 f"the last run stopped at t = {self._reached * self.scenario.dt:g} s "
+                                                 f"of {n * self.scenario.dt:g} s"),
+                max(self._reached, 0) * self.scenario.dt)
+        h = self._hist
+        a = h["a"].copy()
+        a[0] = self.model.initial_vehicle_acceleration()
+        res = make_result(self.model, "exudyn", h["q"].copy(), h["v"].copy(), a, h["P"].copy(),
+                          h["zr"].copy(), self._started)
+        res.inputs["kinematics"] = self.kinematics
+        return res
+
     # --- solving ----------------------------------------------------------------------------
+    def simulation_settings(self, newton: str = "exudyn", solution_file: str | None = None,
+                            solution_period: float = SOLUTION_PERIOD):
+        """A fresh exudyn.SimulationSettings for this scenario and Newton path (``settings``
+        holds the "exudyn" one). solution_file: write Exudyn's solution file there (every
+        ``solution_period`` s, coordinates only, SOLUTION_DIGITS digits)."""
+        exu, sc = self.exu, self.scenario
+        s = exu.SimulationSettings()
+        ti = s.timeIntegration
+        ti.numberOfSteps = sc.steps
+        ti.endTime = sc.steps * sc.dt
+        ti.verboseMode = 0
+        ti.adaptiveStep = False
+        ti.automaticStepSize = False
+        ga = ti.generalizedAlpha
+        ga.useNewmark = True
+        ga.newmarkBeta = sc.newmark_beta
+        ga.newmarkGamma = sc.newmark_gamma
+        ga.computeInitialAccelerations = True
+        nt = ti.newton
+        nt.useModifiedNewton = True
+        nt.absoluteTolerance = max(ABSOLUTE_TOLERANCE, residual_resolution(self.model))
+        if newton == "accelerated":
+            nt.relativeTolerance = RELATIVE_TOLERANCE
+            nt.maxIterations = 30
+        else:
+            nt.relativeTolerance = EXUDYN_RELATIVE_TOLERANCE
+            nt.maxIterations = 50
+            nt.maxModifiedNewtonIterations = EXUDYN_MODIFIED_ITERATIONS
+        s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        s.solution.file.write = solution_file is not None
+        if solution_file is not None:
+            d = os.path.dirname(os.path.abspath(solution_file))
+            os.makedirs(d, exist_ok=True)
+            s.solution.file.name = solution_file
+            # a multiple of the step, at least one step
+            # a multiple of the step, a hair short of it: Exudyn adds the period to the time of
+            # the last row, and an exact multiple misses rows by roundoff
+            s.solution.file.writePeriod = max(1, round(solution_period / sc.dt)) * sc.dt * (1 - 1e-9)
+            s.solution.file.writeInitialValues = True
+            s.solution.file.export.velocities = False
+            s.solution.file.export.accelerations = False
+            s.solution.precision = SOLUTION_DIGITS
+        s.solution.sensors.writePeriod = 0.5 * sc.dt
+        s.show.statistics = False
+        s.show.computationTime = False
+        return s
+
     def solve(self, newton: str = "accelerated", progress: bool | None = None,
-              solution_file: str | None = None, sensors_dir: str | None = None):
+              solution_file: str | None = None, sensors_dir: str | None = None,
+              solution_period: float = SOLUTION_PERIOD):
         """Integrate the model; returns the same Result as ``mbs.simulate``.
 
         newton: "accelerated" (default; the contact solved exactly in each Newton update on
         Exudyn's assembled iteration matrix, one factorisation per run) or "exudyn" (Exudyn's
-        own modified Newton with the analytic contact Jacobian). If the accelerated update's
-        check of the system fails (a user changed the track or added constraints), the run is
-        repeated on "exudyn" with a warning. solution_file: Exudyn's solution file (every step,
-        loads in exudyn's SolutionViewer). sensors_dir: add the output sensors, written there.
+        own modified Newton with the analytic contact Jacobian: what ``mbs.SolveDynamic(
+        system.settings)`` runs). If the accelerated update's check of the system fails (a user
+        changed the track or added constraints), the run is repeated on "exudyn" with a
+        warning. solution_file: Exudyn's solution file for its SolutionViewer (every
+        solution_period s, default 1 ms). sensors_dir: add the output sensors, written there.
         """
-        import time
-        from ...analysis.results import make_result
         from ...util.progress import PROGRESS_MIN_STEPS
         if newton not in NEWTON_OPTIONS:
             raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
@@ -109,19 +223,27 @@ class ExudynSystem:
             progress = self.scenario.steps >= PROGRESS_MIN_STEPS
         if sensors_dir is not None:
             self.add_output_sensors(sensors_dir)
-        start = time.perf_counter()
-        q, qd, qdd, P, zr = self.run(newton, progress, solution_file)
-        return make_result(self.model, "exudyn", q, qd, qdd, P, zr, start)
+        self._run_checked(newton, progress, solution_file, solution_period)
+        return self.result()
 
     def run(self, newton="accelerated", progress=False, solution_file=None):
         """Integrate; returns (q, qd, qdd, P, zr) in the model's vehicle coordinates."""
+        self._run_checked(newton, progress, solution_file, SOLUTION_PERIOD)
+        h = self._hist
+        a = h["a"].copy()
+        a[0] = self.model.initial_vehicle_acceleration()
+        return h["q"].copy(), h["v"].copy(), a, h["P"].copy(), h["zr"].copy()
+
+    def _run_checked(self, newton, progress, solution_file, solution_period):
+        if newton not in NEWTON_OPTIONS:
+            raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
         if newton == "accelerated":
             try:
-                return self._run(True, progress, solution_file)
+                return self._run(True, progress, solution_file, solution_period)
             except AcceleratedNewtonUnavailable as exc:
                 warnings.warn(f"newton='accelerated' is not applicable to this system ({exc}); "
-                              "solving with newton='exudyn'", RuntimeWarning, stacklevel=3)
-        return self._run(False, progress, solution_file)
+                              "solving with newton='exudyn'", RuntimeWarning, stacklevel=4)
+        return self._run(False, progress, solution_file, solution_period)
 
     def _maps(self):
         mbs, b, veh = self.mbs, self.build, self.model.vehicle
@@ -142,41 +264,66 @@ class ExudynSystem:
         else:
             self._wheel_g = np.zeros(0, dtype=np.int64)
 
-    def _settings(self, accelerated, solution_file):
-        exu, sc = self.exu, self.scenario
-        s = exu.SimulationSettings()
-        ti = s.timeIntegration
-        ti.numberOfSteps = sc.steps
-        ti.endTime = sc.steps * sc.dt
-        ti.verboseMode = 0
-        ti.adaptiveStep = False
-        ti.automaticStepSize = False
-        ga = ti.generalizedAlpha
-        ga.useNewmark = True
-        ga.newmarkBeta = sc.newmark_beta
-        ga.newmarkGamma = sc.newmark_gamma
-        ga.computeInitialAccelerations = True
-        ti.newton.useModifiedNewton = True
-        ti.newton.relativeTolerance = RELATIVE_TOLERANCE if accelerated else EXUDYN_RELATIVE_TOLERANCE
-        ti.newton.absoluteTolerance = max(ABSOLUTE_TOLERANCE, residual_resolution(self.model))
-        ti.newton.maxIterations = 30 if accelerated else 50
-        s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
-        s.solution.file.write = solution_file is not None
-        if solution_file is not None:
-            d = os.path.dirname(os.path.abspath(solution_file))
-            os.makedirs(d, exist_ok=True)
-            s.solution.file.name = solution_file
-            s.solution.file.writePeriod = 0.5 * sc.dt     # every step
-            s.solution.file.writeInitialValues = True
-            s.solution.precision = 17                    # round-trip doubles
-        s.solution.sensors.writePeriod = 0.5 * sc.dt
-        s.show.statistics = False
-        s.show.computationTime = False
-        return s
+    def _install_step_functions(self):
+        """The pre-step function (window shift, the step's contact data) and the post-step
+        function (histories, progress), for every solver call on this MainSystem. A run starts
+        at t = 0 from the initial state, so the post-step call at t = 0 resets the window."""
+        exu, b, model = self.exu, self.build, self.model
+        sd = self.mbs.systemData
+        CUR, SOS = exu.ConfigurationType.Current, exu.ConfigurationType.StartOfStep
+        trk, shifts, G = b.track, model.shifts, model.G
+        hist = self._hist
+        out_q, out_v, out_a, out_P, out_zr = hist["q"], hist["v"], hist["a"], hist["P"], hist["zr"]
 
-    def _run(self, accelerated: bool, progress: bool, solution_file):
+        def pre_step(mbs_, t):
+            k = b.step_of(t)
+            if trk is not None and shifts[k] > self._shift_done:
+                ltg = self._trk_ltg
+                for cfg in (CUR, SOS):
+                    xs = [sd.GetODE2Coordinates(configuration=cfg),
+                          sd.GetODE2Coordinates_t(configuration=cfg),
+                          sd.GetODE2Coordinates_tt(configuration=cfg)]
+                    us = [x[ltg] for x in xs]
+                    for _ in range(shifts[k] - self._shift_done):
+                        trk.shift(*us)
+                    for x, u in zip(xs, us):
+                        x[ltg] = u
+                    sd.SetODE2Coordinates(xs[0].tolist(), configuration=cfg)
+                    sd.SetODE2Coordinates_t(xs[1].tolist(), configuration=cfg)
+                    sd.SetODE2Coordinates_tt(xs[2].tolist(), configuration=cfg)
+                self._shift_done = int(shifts[k])
+            b.load_step(k)
+            return not self._interrupt
+
+        def post_step(mbs_, t):
+            k = b.step_of(t)
+            if k == 0:                      # a new run, from the initial (unshifted) state
+                self._shift_done = 0
+                self._started = time.perf_counter()
+                self._maps()                # a user may have added nodes since the last run
+            x = sd.GetODE2Coordinates(CUR)
+            ltg, sign = self._veh_ltg, self._veh_sign
+            out_q[k] = sign * x[ltg] + self._veh_offset
+            out_v[k] = sign * sd.GetODE2Coordinates_t(CUR)[ltg]
+            out_a[k] = sign * sd.GetODE2Coordinates_tt(CUR)[ltg]
+            if b.has_contact:
+                b.at(t)
+                c = b.cache
+                out_P[k] = hertz_forces(kn.compressions(x, self._wheel_g, b.wsign, self._rail_g,
+                                                        c["zv"], c["Z"]), G)
+                if b.NM:
+                    out_zr[k] = c["Z"] @ x[self._rail_g]
+            self._reached = k
+            if self._bar is not None and k % PROGRESS_EVERY == 0 and k:
+                self._bar.update(PROGRESS_EVERY)
+            return True
+
+        self.mbs.SetPreStepUserFunction(pre_step)
+        self.mbs.SetPostStepUserFunction(post_step)
+
+    def _run(self, accelerated: bool, progress: bool, solution_file, solution_period):
         exu, mbs, model, b = self.exu, self.mbs, self.model, self.build
-        sc, veh = model.scenario, model.vehicle
+        sc = model.scenario
         mbs.Assemble()                      # items a user added since the last run
         self._maps()
         sd = mbs.systemData
@@ -187,8 +334,7 @@ class ExudynSystem:
         b_prime = 1.0 / (beta * h * h)
         wheel_g, rail_g, wsign, trk_ltg = self._wheel_g, self._rail_g, b.wsign if b.has_contact else None, self._trk_ltg
         has_contact, G = b.has_contact, model.G
-        CUR, SOS = exu.ConfigurationType.Current, exu.ConfigurationType.StartOfStep
-        b.mode["jacobian"] = not accelerated
+        CUR = exu.ConfigurationType.Current
         lin = {"Xv": None, "jac": -1, "Xk": -1}
         guard = {}
         counts = {"updates": 0, "fallbacks": 0}
@@ -263,98 +409,72 @@ class ExudynSystem:
                     q -= y
                     v -= g_prime * y
                     a -= b_prime * y
+            # lists: Exudyn converts them ~1.5 x faster than numpy arrays (measured, 325 values)
             sd.SetODE2Coordinates(q.tolist(), CUR)
             sd.SetODE2Coordinates_t(v.tolist(), CUR)
             sd.SetODE2Coordinates_tt(a.tolist(), CUR)
             return True
 
         n = sc.steps
-        out_q = np.empty((n + 1, veh.n)); out_v = np.empty_like(out_q); out_a = np.empty_like(out_q)
-        out_P = np.zeros((n + 1, 4)); out_zr = np.zeros((n + 1, 4))
-        shift_done = {"n": 0}
-        veh_ltg, veh_sign, veh_offset = self._veh_ltg, self._veh_sign, self._veh_offset
-        interrupt = {"requested": False}
-        bar_holder = {}
-
-        def pre_step(mbs_, t):
-            k = int(round(t / h))
-            if trk is not None and model.shifts[k] > shift_done["n"]:
-                for cfg in (CUR, SOS):
-                    xs = [sd.GetODE2Coordinates(configuration=cfg),
-                          sd.GetODE2Coordinates_t(configuration=cfg),
-                          sd.GetODE2Coordinates_tt(configuration=cfg)]
-                    us = [x[trk_ltg] for x in xs]
-                    for _ in range(model.shifts[k] - shift_done["n"]):
-                        trk.shift(*us)
-                    for x, u in zip(xs, us):
-                        x[trk_ltg] = u
-                    sd.SetODE2Coordinates(xs[0].tolist(), configuration=cfg)
-                    sd.SetODE2Coordinates_t(xs[1].tolist(), configuration=cfg)
-                    sd.SetODE2Coordinates_tt(xs[2].tolist(), configuration=cfg)
-                shift_done["n"] = int(model.shifts[k])
-            b.load_step(k)
-            return not interrupt["requested"]
-
-        def record(k):
-            x = sd.GetODE2Coordinates(CUR)
-            out_q[k] = veh_sign * x[veh_ltg] + veh_offset
-            out_v[k] = veh_sign * sd.GetODE2Coordinates_t(CUR)[veh_ltg]
-            out_a[k] = veh_sign * sd.GetODE2Coordinates_tt(CUR)[veh_ltg]
-            if has_contact:
-                out_P[k] = hertz_forces(kn.compressions(x, wheel_g, wsign, rail_g, cache["zv"],
-                                                        cache["Z"]), G)
-                if b.NM:
-                    out_zr[k] = cache["Z"] @ x[rail_g]
-
-        def post_step(mbs_, t):
-            k = int(round(t / h))
-            record(k)
-            if k % PROGRESS_EVERY == 0:
-                bar_holder["bar"].update(PROGRESS_EVERY)
-            return True
-
-        b.load_step(0)
-        mbs.SetPreStepUserFunction(pre_step)
-        mbs.SetPostStepUserFunction(post_step)
-        settings = self._settings(accelerated, solution_file)
+        settings = self.simulation_settings("accelerated" if accelerated else "exudyn",
+                                            solution_file, solution_period)
         solver = exu.MainSolverImplicitSecondOrder()
         if accelerated:
             solver.SetUserFunctionComputeNewtonUpdate(mbs, newton_update)
+        b.mode["jacobian"] = not accelerated
+        self._reached = -1
         try:
-            with _quiet(exu), progress_bar(n, "exudyn", progress) as bar, _deferred_sigint(interrupt):
-                bar_holder["bar"] = bar
-                record(0)
+            with _quiet(exu), progress_bar(n, "exudyn", progress) as bar, _deferred_sigint(self):
+                self._bar = bar if progress else None
                 try:
                     ok = solver.SolveSystem(mbs, settings)
                 except Exception as exc:
-                    if interrupt["requested"] or "KeyboardInterrupt" in str(exc):
+                    if self._interrupt or "KeyboardInterrupt" in str(exc):
                         raise KeyboardInterrupt from None
                     if guard:
                         raise AcceleratedNewtonUnavailable(guard["reason"]) from None
                     raise SolverError(f"Exudyn solver failed: {_first_line(exc)}",
                                       _time_reached(solver, h)) from None
-                if interrupt["requested"]:
+                if self._interrupt:
                     raise KeyboardInterrupt
                 if not ok:
                     msg = solver.GetErrorString() or "Newton did not converge"
                     raise SolverError(f"Exudyn solver failed: {msg}", _time_reached(solver, h))
                 bar.update(n % PROGRESS_EVERY)
         finally:
-            mbs.SetPreStepUserFunction(0)
-            mbs.SetPostStepUserFunction(0)
-        out_a[0] = model.initial_vehicle_acceleration()
+            self._bar = None
+            b.mode["jacobian"] = True       # what Exudyn's own calls (SolveDynamic) need
         it = solver.it
         self.last_stats = dict(newton=("accelerated" if accelerated else "exudyn"),
                                newton_iterations=int(it.newtonStepsCount),
                                jacobians=int(it.newtonJacobiCount), steps=n,
                                corrected_updates=counts["updates"],
                                contact_fallbacks=counts["fallbacks"])
-        return out_q, out_v, out_a, out_P, out_zr
 
     def release(self) -> None:
         """Drop the Exudyn system and its Python user functions (closures over this object,
         held by Exudyn's C++ items: a cycle Python's collector cannot see)."""
         self.SC.Reset()
+
+
+def _side_view(SC, p) -> None:
+    """Visualization settings for a 2-D side view (x forward, y up) of the half vehicle, as
+    SolutionViewer and the renderer use them."""
+    v = SC.visualizationSettings
+    v.general.autoFitScene = True
+    v.view0.scene.drawWorldBasis = False
+    v.general.showSolverInformation = True
+    v.nodes.show = False
+    v.markers.show = False
+    v.loads.show = False
+    v.sensors.show = False
+    v.connectors.showJointAxes = False
+    v.openGL.lineWidth = 2
+    v.view0.window.renderWindowSize = [1600, 600]
+    adv = v.openGL.advanced
+    adv.initialModelRotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]     # looking along -z
+    adv.initialCenterPoint = [0.0, 1.0, 0.0]
+    adv.initialZoom = 0.6 * p.Lcar
 
 
 def residual_resolution(model) -> float:
@@ -401,7 +521,7 @@ def _quiet(exu):
 
 
 @contextlib.contextmanager
-def _deferred_sigint(flag: dict):
+def _deferred_sigint(system):
     """Turn Ctrl-C during SolveSystem into a request the pre-step function answers (an
     interrupt raised inside a user function reaches Exudyn's C++ loop as a generic error)."""
     import signal
@@ -411,13 +531,15 @@ def _deferred_sigint(flag: dict):
         return
 
     def request(signum, frame):
-        flag["requested"] = True
+        system._interrupt = True
 
+    system._interrupt = False
     previous = signal.signal(signal.SIGINT, request)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        system._interrupt = False
 
 
 def _time_reached(solver, dt: float) -> float:
