@@ -265,14 +265,19 @@ class ModelItems:
 
         # --- rotor unbalance: a vertical force Mm e w^2 cos(w t) at each motor's centre -------
         F, omega = model.unbalance, sc.omega
+        self.symbolic = []          # Exudyn's symbolic user functions: kept alive with the items
         if F != 0.0:
             def unbalance(mbs_, t, load):
                 return [0.0, -F * np.cos(omega * t), 0.0]
+
+            def unbalance_symbolic(mbs_, t, load):
+                return [0.0, -F * exu.symbolic.cos(omega * t), 0.0]
             for i in range(1, 5):
                 m, _ = self._marker(f"motor{i}", 0.0, ground, remaining, p, MarkerBodyPosition)
-                items[f"unbalance_motor{i}"] = mbs.AddLoad(LoadForceVector(
+                load = items[f"unbalance_motor{i}"] = mbs.AddLoad(LoadForceVector(
                     name=f"unbalance_motor{i}", markerNumber=m, loadVector=[0.0, 0.0, 0.0],
                     loadVectorUserFunction=unbalance))
+                self._make_symbolic(load, unbalance_symbolic)
 
         # --- track substructure and wheel-rail contact ------------------------------------
         self.track = None
@@ -287,6 +292,18 @@ class ModelItems:
             self._add_contact(exu, mbs, ObjectGenericODE2)
             self._add_rail_graphics(exu, mbs, gfx, ObjectGround, VObjectGround, p)
         self.load_step(0)
+
+    def _make_symbolic(self, load, function):
+        """Replace a load's Python user function by Exudyn's symbolic recording of ``function``
+        (evaluated in C++, no Python call per residual: 4 loads x 2 residuals per step). If
+        this Exudyn cannot record it, the Python function stays."""
+        try:
+            from exudyn.utilities import CreateSymbolicUserFunction
+            recording = CreateSymbolicUserFunction(self.mbs, function, "loadVectorUserFunction", load)
+            self.mbs.SetLoadParameter(load, "loadVectorUserFunction", recording)
+        except Exception:       # pragma: no cover - depends on the Exudyn build
+            return
+        self.symbolic.append(recording)
 
     # --- geometry ---------------------------------------------------------------------------
     @staticmethod
