@@ -112,6 +112,30 @@ def test_changed_inlined_helper_is_used_with_a_warm_cache(tmp_path):
     assert folder1 != folder0
 
 
+@pytest.mark.slow
+def test_two_copies_of_the_same_sources_compile_once(tmp_path):
+    """A run from a second copy of the package (the installed one beside the repository) loads
+    the kernels the first copy compiled: numba's own entries are named after the source folder
+    and stamped with the file's time, so it compiled everything again (issue 27)."""
+    a = _copy_package(tmp_path / "a")
+    b = _copy_package(tmp_path / "b")
+    code = ("import mbs; from mbs import Scenario, simulate; "
+            "simulate(Scenario(duration=0.01), 'newmark', progress=False)")
+
+    def run(root):
+        env = dict(os.environ, PYTHONPATH=str(root), NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                           cwd=tmp_path, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        return r.stderr
+
+    assert "compiling the newmark engine's kernels" in run(a)
+    second = run(b)
+    assert "compiling" not in second, second
+    indexes = sorted(p.relative_to(tmp_path / "numba") for p in (tmp_path / "numba").rglob("*.nbi"))
+    assert indexes and all(p.parts[1].startswith("mbs") for p in indexes)
+
+
 def test_receptance_disk_cache_follows_the_kernel_sources(monkeypatch):
     """The spectral receptance on disk is computed by the kernels: its key carries their source
     key, so a changed kernel (or receptance.py itself, which holds one) is not served an old

@@ -15,6 +15,14 @@ folder under the system's temporary directory. Only ``numba.config.CACHE_DIR`` i
 the environment, so a child process nests under the user's folder, not under ours.
 ``configure()`` must run before any ``@njit(cache=True)`` of the package is decorated: the
 package's ``__init__`` calls it first.
+
+numba names a kernel's cache entries after the absolute folder of its source file and stamps
+them with the file's modification time, so a second copy of the same sources (the repository
+checkout beside the installed package) would compile everything again into its own entries.
+The package therefore gives numba a locator for its own files (``PackageLocator``): entries
+named by the module's path inside the package, stamped by the file's contents. Within the
+folder keyed on the sources and the version, every copy of one version shares one compiled
+cache.
 """
 from __future__ import annotations
 
@@ -104,4 +112,53 @@ def configure() -> str:
         target.mkdir(parents=True, exist_ok=True)
     numba.config.CACHE_DIR = str(target)
     _configured = str(target)
+    install_locator()
     return _configured
+
+
+def install_locator() -> None:
+    """Put ``PackageLocator`` first among numba's cache locators (once)."""
+    from numba.core import caching
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl")
+    if not any(getattr(c, "__name__", "") == "PackageLocator" for c in impl._locator_classes):
+        impl._locator_classes.insert(0, _package_locator(caching))
+
+
+def _package_locator(caching):
+    base = (getattr(caching, "UserProvidedCacheLocator", None)
+            or getattr(caching, "_UserProvidedCacheLocator"))
+
+    class PackageLocator(base):
+        """The cache entries of this package's kernels: under numba's CACHE_DIR (the folder
+        keyed on the sources), named by the module's folder inside the package, stamped by the
+        file's contents, whichever copy of the sources runs."""
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if _package_relative(py_file) is None:
+                return None         # not ours: numba's own locators decide
+            return super().from_function(py_func, py_file)
+
+        @classmethod
+        def get_suitable_cache_subpath(cls, py_file):
+            rel = _package_relative(py_file)
+            return "_".join(("mbs",) + rel.parent.parts)
+
+        def get_source_stamp(self):
+            data = Path(self._py_file).read_bytes()
+            return hashlib.sha256(data).hexdigest(), len(data)
+
+    return PackageLocator
+
+
+def _package_relative(py_file) -> Path | None:
+    """The path of ``py_file`` inside the package that holds it (a folder with this module's
+    ``util/kernel_cache.py`` two levels up, i.e. any copy of mbs), or None."""
+    try:
+        path = Path(py_file).resolve()
+    except (OSError, TypeError):
+        return None
+    for parent in path.parents:
+        if parent.name == "mbs" and (parent / "util" / "kernel_cache.py").is_file():
+            return path.relative_to(parent)
+    return None
