@@ -78,8 +78,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="ballasted (Zhai 2004: rail, sleepers, ballast), slab (CRTS II slab "
                           "track, docs/slab.md) or rigid (wheels on a rigid rail, the irregularity "
                           "only)")
-    sim.add_argument("--slab-base", choices=SLAB_BASES, default="rigid",
-                     help="slab track: rigid base, or an elastic base plate on the subgrade")
+    sim.add_argument("--slab-base", choices=SLAB_BASES, default=None,
+                     help="slab track: rigid base (default), or an elastic base plate on the subgrade")
     sim.add_argument("--slab-modes", type=int, default=None,
                      help="slab track: slab beam modes (default 2 per fastener bay)")
     sim.add_argument("--irregularity", choices=irregularity.IRREGULARITY_OPTIONS, default=None,
@@ -94,8 +94,8 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--profile-start", type=float, default=None, metavar="X",
                      help="track position (m) of the profile's first sample; the leading wheel "
                           "starts at 0 (default: the first sample under the last wheelset)")
-    sim.add_argument("--seed", type=int, default=0, help="irregularity realisation")
-    sim.add_argument("--irregularity-scale", type=float, default=1.0, metavar="S",
+    sim.add_argument("--seed", type=int, default=None, help="irregularity realisation (default 0)")
+    sim.add_argument("--irregularity-scale", type=float, default=None, metavar="S",
                      help="multiplies the random profile (the spectral engine's input PSD by S^2)")
     sim.add_argument("--rail-dip", type=float, nargs=3, action="append", default=[],
                      metavar=("X", "DEPTH", "LENGTH"),
@@ -335,6 +335,30 @@ def _carbody_modes(args) -> int:
     return carbody_bending_modes(args.carbody, 2 if args.carbody_modes is None else args.carbody_modes)
 
 
+def _refuse_ignored(args) -> None:
+    """Options that this run would ignore are refused (one line naming the option and why)."""
+    given = lambda value: value is not None                                      # noqa: E731
+    checks = [
+        ("--slab-base", given(args.slab_base) and args.track != "slab",
+         f"applies to --track slab only, not {args.track}"),
+        ("--slab-modes", given(args.slab_modes) and args.track != "slab",
+         f"applies to --track slab only, not {args.track}"),
+        ("--sleepers", given(args.sleepers) and args.track == "rigid", "the rigid track has no sleepers"),
+        ("--modes", given(args.modes) and args.track == "rigid", "the rigid track has no rail modes"),
+        ("--seed", given(args.seed) and given(args.profile),
+         "--profile replaces the random profile, so no realisation is drawn"),
+        ("--profile-start", given(args.profile_start) and not given(args.profile),
+         "places a measured profile (--profile), and none is given"),
+        ("--wavelengths", given(args.wavelengths) and args.irregularity == "none"
+         and not given(args.profile), "--irregularity none has no random profile to band-limit"),
+        ("--irregularity-scale", given(args.irregularity_scale) and args.irregularity == "none",
+         "--irregularity none has no random profile to scale"),
+    ]
+    for option, ignored, why in checks:
+        if ignored:
+            raise ParameterError(f"{option}: {why}; leave it out")
+
+
 def _simulate(args) -> int:
     _check_output("--output", args.output, (".npz", ".csv"))
     _check_output("--json", args.json, ())
@@ -353,6 +377,7 @@ def _simulate(args) -> int:
                 raise ParameterError(f"{option}: the spectral engine works in the frequency domain "
                                      f"and has no time integration; leave {option} out (or use a "
                                      "time-domain engine)")
+    _refuse_ignored(args)
     modes = _carbody_modes(args)
     kw = {}
     if args.sleepers is not None:
@@ -365,15 +390,15 @@ def _simulate(args) -> int:
     _print_param_notes(loaded)
     sc = Scenario(params=loaded.params, speed_kmh=args.speed, duration=args.duration,
                   dt=5e-4 if args.dt is None else args.dt,
-                  track=args.track, slab_base=args.slab_base, irregularity=args.irregularity,
-                  seed=args.seed,
+                  track=args.track, slab_base=args.slab_base or "rigid",
+                  irregularity=args.irregularity, seed=args.seed or 0,
                   wavelengths=tuple(args.wavelengths) if args.wavelengths else None,
                   motor=args.motor, rotor_speed=args.rotor_speed,
                   tread=args.tread, discard=args.discard,
                   newmark_beta=0.25 if args.beta is None else args.beta,
                   newmark_gamma=0.5 if args.gamma is None else args.gamma,
                   carbody=args.carbody, carbody_modes=modes or 2,
-                  irregularity_scale=args.irregularity_scale,
+                  irregularity_scale=1.0 if args.irregularity_scale is None else args.irregularity_scale,
                   profile=args.profile, profile_start=args.profile_start,
                   rail_dips=tuple((*d, "cosine") for d in args.rail_dip)
                   + tuple((*d, "joint") for d in args.dipped_joint),

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import comfort, motor_health, safety
 from ..physics.discretisation import discretisation_warnings
+from ..physics.parameters import plausibility_warnings
 from ..util.errors import ParameterError
 from ..physics.parameters import Parameters
 from ..physics.vehicle import (CARBODY_POINTS, COORDS, IDX, body_of, carbody_point_weights,
@@ -382,5 +383,25 @@ def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
         zv=model.zv if has_wheels else None,
         static_wheel_load=model.P0 if has_wheels else None,
         discard=scenario.discard, wall_time_s=time.perf_counter() - start,
-        coords=model.vehicle.coords, warnings=discretisation_warnings(scenario, engine),
+        coords=model.vehicle.coords,
+        warnings=(discretisation_warnings(scenario, engine) + plausibility_warnings(scenario.params)
+                  + air_gap_warnings(x, model.vehicle.coords, scenario.params.g0)),
     )
+
+
+def air_gap_warnings(x: np.ndarray, coords: tuple, g0: float) -> list[str]:
+    """A line for each motor whose stator-rotor displacement |zm - zw| (x: histories over the
+    full coordinates, from the equilibrium) reaches the air gap g0: the rotor would touch the
+    stator, which the model does not represent."""
+    out = []
+    for i in range(1, 5):
+        zm, zw = f"zm{i}", f"zw{i}"
+        if zm not in coords or zw not in coords:
+            continue
+        peak = float(np.max(np.abs(x[:, coords.index(zm)] - x[:, coords.index(zw)])))
+        if peak >= g0:
+            out.append(f"motor {i}: the stator-rotor displacement reaches {peak * 1e3:.3g} mm, at "
+                       f"or above the air gap g0 = {g0 * 1e3:g} mm (air-gap ratio "
+                       f"{peak / g0:.2f} >= 1): the rotor would touch the stator, which the model "
+                       "does not represent")
+    return out

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import fields, dataclass, field
 from typing import Mapping
 
 from ..util.errors import ParameterError
@@ -57,13 +57,16 @@ UNSTATED = "-"
 
 
 def _p(value: float, unit: str, kind: str, doc: str, convention: str = UNSTATED,
-       source: str = ""):
+       source: str = "", plausible: tuple | None = None):
     """A parameter field. ``convention`` (PER_RAIL, PER_WHEEL, ..., listed by ``mbs params``)
     says what one value stands for and whether a full-vehicle file is converted
-    (FULL_VEHICLE_FACTOR); ``source`` where the default comes from. A new symbol is one such
-    field: everything else (listing, files, export, validation) follows from it."""
+    (FULL_VEHICLE_FACTOR); ``source`` where the default comes from; ``plausible`` (lo, hi) the
+    range of values real vehicles have, outside which a value is accepted with a warning (a
+    unit slip: tonnes for kg, mm for m). A new symbol is one such field: everything else
+    (listing, files, export, validation) follows from it."""
     return field(default=value, metadata={"unit": unit, "kind": kind, "doc": doc,
-                                          "convention": convention, "source": source})
+                                          "convention": convention, "source": source,
+                                          "plausible": plausible})
 
 
 @dataclass(frozen=True)
@@ -72,19 +75,26 @@ class Parameters:
 
     # --- vehicle (Table 1) ---
     Mc: float = _p(17000.0, "kg", "mass", "car body mass (half the car body)",
-               convention=PER_RAIL, source=TABLE_1)
+               convention=PER_RAIL, source=TABLE_1,
+               plausible=(4e3, 6e4))
     Jc: float = _p(1138500.0, "kg m^2", "inertia", "car body pitch inertia (half the car body)",
-               convention=PER_RAIL, source=TABLE_1)
+               convention=PER_RAIL, source=TABLE_1,
+               plausible=(1e5, 1e7))
     Mt: float = _p(1500.0, "kg", "mass", "bogie frame mass (half a frame, one rail side)",
-               convention=PER_RAIL, source=TABLE_1)
+               convention=PER_RAIL, source=TABLE_1,
+               plausible=(3e2, 5e3))
     Jt: float = _p(1355.0, "kg m^2", "inertia", "bogie frame pitch inertia (half a frame)",
-               convention=PER_RAIL, source=TABLE_1)
+               convention=PER_RAIL, source=TABLE_1,
+               plausible=(1e2, 1e4))
     Mw: float = _p(700.0, "kg", "mass", "wheel mass: half a wheelset plus the motor rotor",
-               convention=PER_WHEEL, source=TABLE_1)
+               convention=PER_WHEEL, source=TABLE_1,
+               plausible=(2e2, 3e3))
     Mm: float = _p(220.0, "kg", "mass", "motor stator + shell mass",
-               convention=PER_MOTOR, source=TABLE_1)
+               convention=PER_MOTOR, source=TABLE_1,
+               plausible=(3e1, 2e3))
     Jm: float = _p(13.7, "kg m^2", "inertia", "motor stator + shell pitch inertia",
-               convention=PER_MOTOR, source=TABLE_1)
+               convention=PER_MOTOR, source=TABLE_1,
+               plausible=(0.5, 300.0))
     Kpz: float = _p(2.75e5, "N/m", "stiffness", "primary suspension stiffness, one wheel (axle box)",
                convention=PER_SIDE, source=TABLE_1)
     Cpz: float = _p(3.0e4, "N s/m", "damping", "primary suspension damping, one wheel (axle box)",
@@ -114,14 +124,17 @@ class Parameters:
     L2: float = _p(0.5, "m", "length", "motor centre of mass to crossbeam suspension point",
                convention=GEOMETRY, source=TABLE_1)
     R: float = _p(0.4575, "m", "length", "wheel radius",
-               convention=GEOMETRY, source=TABLE_1)
+               convention=GEOMETRY, source=TABLE_1,
+               plausible=(0.3, 0.65))
     e: float = _p(1.5e-4, "m", "eccentricity", "rotor eccentricity",
-               convention=PER_MOTOR, source="Section 3 of the reference paper")
+               convention=PER_MOTOR, source="Section 3 of the reference paper",
+               plausible=(0.0, 2e-3))
     g0: float = _p(2.0e-3, "m", "length",
                    "nominal stator-rotor air gap of a traction motor (only scales "
                    "motor{i}_air_gap_ratio_max; 2 mm, the middle of the 1.5-2.5 mm typical of "
                    "traction induction motors; the paper gives no value, docs/indices.md)",
-               convention=PER_MOTOR, source="docs/indices.md (a placeholder)")
+               convention=PER_MOTOR, source="docs/indices.md (a placeholder)",
+               plausible=(5e-4, 5e-3))
     # --- ballasted track (Zhai, Wang & Lin 2004), per rail, per half sleeper ---
     E: float = _p(2.059e11, "Pa", "modulus", "rail Young's modulus",
                convention=PER_RAIL, source=ZHAI_2004)
@@ -319,4 +332,20 @@ def parse_assignments(items: list[str] | None) -> dict[str, str]:
             raise ParameterError(f"--set expects SYMBOL=VALUE, got {item!r}")
         k, v = item.split("=", 1)
         out[k.strip()] = v.strip()
+    return out
+
+
+def plausibility_warnings(p: Parameters) -> list[str]:
+    """A line for each value outside the range real vehicles have (``plausible`` of its field),
+    naming the value, the range and the likely slip; the run goes on with the value."""
+    out = []
+    for f in fields(p):
+        rng = f.metadata.get("plausible")
+        value = getattr(p, f.name)
+        if rng is None or rng[0] <= value <= rng[1]:
+            continue
+        unit = f.metadata["unit"]
+        hint = {"kg": " (tonnes for kg?)", "m": " (millimetres for metres?)"}.get(unit, "")
+        out.append(f"{f.name} = {value:g} {unit} lies outside the plausible range "
+                   f"{rng[0]:g}-{rng[1]:g} {unit} of a {f.metadata['doc']}{hint}; it is used as given")
     return out

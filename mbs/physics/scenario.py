@@ -99,6 +99,7 @@ class Scenario:
             raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
         if not isinstance(self.params, Parameters):
             raise ParameterError("params must be an mbs.Parameters instance")
+        self._check_ignored()
         if self.profile is not None:
             self._check_profile()
         if self.wavelengths is None:     # the spectrum's validity band, else 1-80 m
@@ -248,6 +249,32 @@ class Scenario:
     @property
     def modes(self) -> int:
         return self.n_modes if self.n_modes is not None else DEFAULT_MODES_PER_SLEEPER * self.n_sleepers
+
+    def _check_ignored(self) -> None:
+        """Refuse an input this scenario would ignore (one line naming it): an option of another
+        track, the random profile's settings without a random profile, a profile's start
+        without a profile."""
+        def refuse(name, why):
+            raise ParameterError(f"{name}: {why}; leave it out")
+        if self.track != "slab":
+            if self.slab_modes is not None:
+                refuse("slab_modes", f"applies to track='slab' only, not {self.track!r}")
+            if self.slab_base != "rigid":
+                refuse("slab_base", f"applies to track='slab' only, not {self.track!r}")
+        if self.track == "rigid":
+            if self.n_modes is not None:
+                refuse("n_modes", "the rigid track has no rail modes")
+            if self.n_sleepers != DEFAULT_SLEEPERS:
+                refuse("n_sleepers", "the rigid track has no sleepers")
+        if self.profile is not None and self.seed != 0:
+            refuse("seed", "a measured profile replaces the random one, so no realisation is drawn")
+        if self.profile is None and self.profile_start is not None:
+            refuse("profile_start", "places a measured profile, and no profile is given")
+        if self.profile is None and self.irregularity == "none":
+            if self.wavelengths is not None:
+                refuse("wavelengths", "irregularity='none' has no random profile to band-limit")
+            if self.irregularity_scale != 1.0:
+                refuse("irregularity_scale", "irregularity='none' has no random profile to scale")
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed. A band that is the default of the current spectrum
