@@ -451,7 +451,8 @@ def _modes(args) -> int:
     if args.plot_modes < 1:
         raise ParameterError(f"--plot-modes must be at least 1, got {args.plot_modes}")
     from .analysis.modes import modal_table, plot_modes
-    table = modal_table(_params(args), args.motor, args.tread, _carbody_modes(args))
+    params = _params(args)
+    table = modal_table(params, args.motor, args.tread, _carbody_modes(args))
     print("undamped eigenfrequencies [Hz]: " + ", ".join(f"{f:.3f}" for f in table["undamped_frequencies_hz"]))
     print(f"{'#':>3} {'f_n [Hz]':>10} {'f_d [Hz]':>10} {'zeta':>8} {'fore-aft':>14}  label")
     for i, m in enumerate(table["modes"], 1):
@@ -461,7 +462,7 @@ def _modes(args) -> int:
         print(f"overdamped: decay rate {m['decay_rate_per_s']:.2f} 1/s  {m['label']}")
     if args.track != "rigid":
         from .analysis.modes import on_track_modes
-        on = on_track_modes(_params(args), args.motor, args.tread,
+        on = on_track_modes(params, args.motor, args.tread,
                             _carbody_modes(args), args.track,
                             args.slab_base)
         table["on_track"] = {"track": args.track, "modes": on}
@@ -477,7 +478,8 @@ def _modes(args) -> int:
         with atomic_write(path, "w") as f:
             f.write(json.dumps(table, indent=2))
     writers = [(args.json, write_json),
-               (args.plot, lambda path: plot_modes(table, path, args.plot_modes))]
+               (args.plot, lambda path: plot_modes(table, path, args.plot_modes, args.track,
+                                                   params))]
     return _write_all([(path, write) for path, write in writers if path])
 
 
@@ -558,10 +560,11 @@ def _params_command(args) -> int:
         print(f"warning: {w}", file=sys.stderr)
     if args.export:
         title = "; ".join(loaded.notes) or "Table 1 of the reference paper (paper-2020)"
-        return _write_all([(args.export, lambda path: export_toml(path, loaded.params, title))])
+        return _write_all([(args.export, lambda path: export_toml(path, loaded.params, title,
+                                                                   loaded.sources))])
     for n in loaded.notes:
         print(f"# {n}")
-    print(table(loaded.params))
+    print(table(loaded.params, loaded.sources))
     return 0
 
 

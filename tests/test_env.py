@@ -153,7 +153,9 @@ def test_random_actions_never_crash(action):
 
 
 def test_default_engine_is_exudyn_and_agrees():
-    """The env runs on Exudyn unless told otherwise; its reward matches the Newmark engine's."""
+    """The env runs on Exudyn unless told otherwise; its reward matches the Newmark engine's to
+    the engines' agreement with Exudyn's native (geometrically exact) connectors, 3e-5 (their
+    O(pitch^2) difference to the small-angle model; docs/exudyn.md)."""
     kw = dict(duration=0.3, discard=0.05)
     a = MotorSuspensionEnv(**kw)
     assert a.conditions.engine == "exudyn"
@@ -163,7 +165,8 @@ def test_default_engine_is_exudyn_and_agrees():
     for env in (a, b):
         env.reset(options={"irregularity_seed": 4})
         rewards.append(env.step(action)[1])
-    assert rewards[0] == pytest.approx(rewards[1], rel=1e-6)
+    assert rewards[0] == pytest.approx(rewards[1], rel=3e-5)
+    assert rewards[0] != rewards[1]                 # two engines, not one result twice
 
 
 def test_env_conditions_beyond_the_paper():

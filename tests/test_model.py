@@ -93,3 +93,16 @@ def test_solver_failure_names_time_reached():
     with pytest.raises(SolverError, match=r"simulated time reached: \d+\.\d+ s") as err:
         simulate(Scenario(duration=0.5, newmark_beta=0.02), engine="newmark", progress=False)
     assert 0.0 <= err.value.time_reached < 0.5
+
+
+def test_modes_plot_on_a_track_and_overdamped_names(tmp_path, capsys):
+    """`mbs modes --track slab --plot` draws the on-track modes (not the rigid-track file again),
+    and the overdamped car body mode is named apart from the oscillatory one (issue 27, item 5)."""
+    from mbs.cli import main
+    rigid, slab = tmp_path / "rigid.png", tmp_path / "slab.png"
+    assert main(["modes", "--plot", str(rigid)]) == 0
+    out = capsys.readouterr().out
+    labels = [ln.split("  ")[-1].strip() for ln in out.splitlines() if "carbody bounce" in ln]
+    assert len(labels) == 2 and len(set(labels)) == 2, labels
+    assert main(["modes", "--track", "slab", "--plot", str(slab)]) == 0
+    assert rigid.read_bytes() != slab.read_bytes()

@@ -153,3 +153,25 @@ def test_env_takes_a_preset_and_parameter_files(tmp_path):
     assert base["Mc"] == 23900 and base["Kpz"] == 4e5 and base["Cpz"] == 2e4
     sc = env.conditions.scenario({"Km1": 3e6}, 0)
     assert (sc.params.Mc, sc.params.Km1) == (23900, 3e6)
+
+
+def test_each_value_cites_the_file_it_came_from(tmp_path, capsys):
+    """The export and the listing name, per value, the preset or file that set it; values a
+    layer left alone keep their own source (issue 27, item 6)."""
+    from mbs.cli import main
+    mine = tmp_path / "mine.toml"
+    mine.write_text("Km1 = 2e6\nMm = 250.0\n")
+    out = tmp_path / "out.toml"
+    assert main(["params", "--preset", "ice3-coach", "--params", str(mine), "--export", str(out)]) == 0
+    lines = {ln.split(" = ", 1)[0]: ln for ln in out.read_text().splitlines() if " = {" in ln}
+    assert "preset ice3-coach" in lines["Kpz"] and "Table 1" not in lines["Kpz"]
+    assert lines["Km1"].endswith(str(mine)) and lines["Mm"].endswith(str(mine))
+    assert "Table 1" in lines["Km2"]                        # kept from the paper's defaults
+    err = capsys.readouterr().err
+    assert "changes Mm" in err and "but not Jm" in err     # the file's mass without inertia
+    assert main(["params", "--params", str(mine)]) == 0
+    listing = capsys.readouterr().out
+    km1 = next(ln for ln in listing.splitlines() if ln.startswith("Km1 "))
+    assert km1.endswith(f"[{mine}]")
+    loaded = load(files=[mine], warn=False)
+    assert loaded.record()["sources"] == {"Km1": str(mine), "Mm": str(mine)}

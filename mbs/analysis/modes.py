@@ -27,10 +27,30 @@ from .results import coordinate_signal_name
 from ..physics.vehicle import build_vehicle, symmetry_basis
 
 
-def _label(names, phi, mass) -> str:
+def _label(names, phi, mass, overdamped: bool = False) -> str:
     """What moves in a mode: the dominant kind of body and motion, and, where several bodies of
     that kind take part, which ones and in what phase ("motors bounce (1, 2, 3, 4 in phase)",
-    "frames pitch (1, 2 anti-phase)", "motors pitch (1, 3 vs 2, 4)")."""
+    "frames pitch (1, 2 anti-phase)", "motors pitch (1, 3 vs 2, 4)"). An overdamped mode (a
+    decay on the dampers between two bodies) also names the other kind of body that holds at
+    least a fifth of its kinetic energy ("carbody bounce against frames"), which tells it apart
+    from the oscillatory mode of the same body."""
+    base = _dominant(names, phi, mass)
+    if not overdamped:
+        return base
+    energy = mass * np.abs(phi) ** 2
+    family = {}
+    for i, n in enumerate(names):
+        f = coordinate_signal_name(n).rsplit("_", 1)[0].rstrip("0123456789") if n[0] != "q" else "carbody"
+        family[f] = family.get(f, 0.0) + energy[i]
+    total = sum(family.values())
+    first = base.split()[0].rstrip("s") if not base.startswith("car body") else "carbody"
+    others = [(e, f) for f, e in family.items() if f != first and e >= 0.2 * total]
+    if not others:
+        return base
+    return f"{base} against {max(others)[1]}s"
+
+
+def _dominant(names, phi, mass) -> str:
     energy = mass * np.abs(phi) ** 2
     k = int(np.argmax(energy))
     if names[k][0] == "q":                                 # a bending coordinate, qc1 ...
@@ -107,7 +127,7 @@ def eigen_analysis(params: Parameters | None = None, motor: str = "elastic", tre
             shape = phi / phi[int(np.argmax(np.abs(phi)))]      # the largest component is 1
             names = [coordinate_signal_name(c) for c in veh.names]
             modes.append({
-                **_eigenvalue_entry(l, _label(veh.names, phi, mass)),
+                **_eigenvalue_entry(l, _label(veh.names, phi, mass, overdamped_mode(l))),
                 "symmetry": symmetry,
                 "participation": {coordinate_signal_name(c): float(s) for c, s in zip(veh.names, share)},
                 "shape": {n: float(v.real) for n, v in zip(names, shape)},
@@ -117,9 +137,14 @@ def eigen_analysis(params: Parameters | None = None, motor: str = "elastic", tre
     return modes
 
 
+def overdamped_mode(l: complex) -> bool:
+    """A real eigenvalue: a decay, no oscillation."""
+    return abs(l.imag) <= 1e-9 * abs(l)
+
+
 def _eigenvalue_entry(l: complex, label: str) -> dict:
     """The frequencies, damping and label of one eigenvalue l (rad/s) of the first-order form."""
-    overdamped = abs(l.imag) <= 1e-9 * abs(l)
+    overdamped = overdamped_mode(l)
     return {"overdamped": bool(overdamped),
             "frequency_hz": float(abs(l) / (2 * np.pi)),
             "damped_frequency_hz": float(abs(l.imag) / (2 * np.pi)),
@@ -146,27 +171,52 @@ def modal_table(params: Parameters | None = None, motor: str = "elastic", tread:
                            for m in modes if m["overdamped"]]}
 
 
-def plot_modes(table: dict, path, n: int = 6) -> None:
-    """Bar charts of the mode shapes (real part, ``shape``) of the first ``n`` oscillatory modes."""
+def pitch_levers(p: Parameters) -> dict:
+    """{body family: the half length (m) a pitch is shown at}: the car body at its bogie
+    centres (Lc), a frame at its wheelsets (Lt), a motor at its end-beam hanger (L1)."""
+    return {"carbody": p.Lc, "frame": p.Lt, "motor": p.L1}
+
+
+def plot_modes(table: dict, path, n: int = 6, track: str = "rigid",
+               params: Parameters | None = None) -> None:
+    """Bar charts of the mode shapes (real part, ``shape``) of the first ``n`` oscillatory modes:
+    of the vehicle on the rigid track, or standing on ``track`` (its on-track modes, the
+    vehicle's part of each shape). Every bar is a displacement in m: a pitch is shown as the
+    displacement it gives at its body's lever (``pitch_levers``: the car body at the bogie
+    centres), so the bars of one mode compare; the largest is 1."""
+    levers = pitch_levers(params or Parameters())
+    if track != "rigid":
+        table = {"motor": table["motor"],
+                 "modes": [m for m in table["on_track"]["modes"] if not m["overdamped"]]}
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     modes = table["modes"][:max(1, n)]
     names = list(modes[0]["shape"])
+
+    def lever(name):
+        return levers.get(name.rsplit("_", 1)[0].rstrip("0123456789"), 1.0) \
+            if name.endswith("_pitch") else 1.0
     fig, axes = plt.subplots(len(modes), 1, figsize=(max(8.0, 0.42 * len(names)), 1.9 * len(modes)),
                              sharex=True, squeeze=False, constrained_layout=True)
     for m, ax in zip(modes, axes[:, 0]):
-        values = [m["shape"][k] for k in names]
+        values = np.array([m["shape"][k] * lever(k) for k in names])
+        values = values / values[int(np.argmax(np.abs(values)))]
         ax.bar(range(len(names)), values, color=["C3" if v < 0 else "C0" for v in values])
         ax.axhline(0.0, color="k", lw=0.5)
         ax.set_ylim(-1.1, 1.1)
-        ax.set_ylabel("shape [-]")
+        ax.set_ylabel("shape [m/m]")
         ax.set_title(f"{m['frequency_hz']:.3f} Hz, zeta {m['damping_ratio']:.3f}: {m['label']}"
-                     + (f" ({m['symmetry']})" if m["symmetry"] else ""), fontsize=9)
+                     + (f" ({m['symmetry']})" if m.get("symmetry") else ""), fontsize=9)
         ax.grid(alpha=0.3, axis="y")
-    axes[-1, 0].set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=8)
-    fig.suptitle(f"vehicle modes on the rigid track, motor {table['motor']} (z positive down, "
-                 "largest component 1; z in m, pitch in rad)", fontsize=10)
+    symbol = {"carbody": "Lc", "frame": "Lt", "motor": "L1"}       # pitch_levers' symbols
+    ticks = [f"{k} x {symbol[k.rsplit('_', 1)[0].rstrip('0123456789')]}"
+             if k.endswith("_pitch") else k for k in names]
+    axes[-1, 0].set_xticks(range(len(names)), ticks, rotation=60, ha="right", fontsize=8)
+    where = "on the rigid track" if track == "rigid" else f"standing on the {track} track"
+    fig.suptitle(f"vehicle modes {where}, motor {table['motor']}\ndisplacements, z positive "
+                 "down; a pitch at its lever (car body x Lc, frame x Lt, motor x L1); largest 1",
+                 fontsize=10)
     from ..util.fileio import atomic_path
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110)
@@ -223,9 +273,11 @@ def on_track_modes(params: Parameters | None = None, motor: str = "elastic", tre
         share_v = energy[:nv].sum() / energy.sum()
         if share_v < VEHICLE_SHARE_MIN:
             continue
+        shape = phi[:nv] / phi[:nv][int(np.argmax(np.abs(phi[:nv])))]
         modes.append({
-            **_eigenvalue_entry(l, _label(veh.names, phi[:nv], mass[:nv])),
+            **_eigenvalue_entry(l, _label(veh.names, phi[:nv], mass[:nv], overdamped_mode(l))),
             "track_share": float(1.0 - share_v),
+            "shape": {coordinate_signal_name(c): float(v.real) for c, v in zip(veh.names, shape)},
         })
     modes.sort(key=lambda m: m["frequency_hz"])
     return modes

@@ -148,13 +148,28 @@ def read_file(path) -> ParamFile:
 
 @dataclass
 class Loaded:
-    """The parameters of a run and how they came about (notes for the summary and the record)."""
+    """The parameters of a run and how they came about (notes for the summary and the record):
+    ``sources`` gives, for each symbol, where its value came from: the default's own source,
+    the preset or file that set it, or --set."""
     params: Parameters
     notes: list
     warnings: list
+    sources: dict = field(default_factory=dict)
 
     def record(self) -> dict:
-        return {"notes": list(self.notes), "warnings": list(self.warnings)}
+        defaults = default_sources()
+        return {"notes": list(self.notes), "warnings": list(self.warnings),
+                "sources": {k: v for k, v in self.sources.items() if v != defaults.get(k)}}
+
+
+def default_sources() -> dict:
+    """{symbol: the source of its default value}."""
+    return {row["symbol"]: row["source"] for row in Parameters.info()}
+
+
+def _layer_source(where: str, pf: ParamFile) -> str:
+    cited = pf.meta.get("source") if isinstance(pf.meta, dict) else None
+    return f"{where} ({cited})" if cited else where
 
 
 def _layer_warnings(before: dict, layer: dict, where: str) -> list[str]:
@@ -174,6 +189,7 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
     (symbol -> value, e.g. from --set). Warnings (mass changed, inertia not) are also issued as
     UserWarning when ``warn``."""
     current = Parameters().as_dict()
+    sources = default_sources()
     notes, warns = [], []
     layers = []
     if preset is not None:
@@ -185,6 +201,8 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
         warns += _layer_warnings(current, pf.values, where)
         changed = sorted(k for k, v in pf.values.items() if v != current[k])
         current.update(pf.values)
+        label = _layer_source(where, pf)
+        sources.update({k: label for k in pf.values})
         note = f"{where}: {len(pf.values)} values ({len(changed)} differ from before)"
         if pf.convention == "full-vehicle":
             conv = ", ".join(f"{k} {a:g} -> {b:g}" for k, (a, b) in pf.converted.items())
@@ -204,6 +222,7 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
             _check(k, ov[k], Parameters.__dataclass_fields__[k].metadata)
         warns += _layer_warnings(current, ov, "--set")
         current.update(ov)
+        sources.update({k: "--set" for k in ov})
         notes.append("--set: " + ", ".join(f"{k}={v:g}" for k, v in ov.items()))
     try:
         params = Parameters(**current)
@@ -213,16 +232,20 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
     if warn:
         for w in warns:
             warnings.warn(w, UserWarning, stacklevel=2)
-    return Loaded(params, notes, warns)
+    return Loaded(params, notes, warns, sources)
 
 
 def _toml_value(v: float) -> str:
     return repr(float(v))
 
 
-def export_toml(path, params: Parameters | None = None, title: str = "") -> None:
-    """Write ``params`` (default Table 1) as a commented TOML parameter file, atomically."""
+def export_toml(path, params: Parameters | None = None, title: str = "",
+                sources: dict | None = None) -> None:
+    """Write ``params`` (default Table 1) as a commented TOML parameter file, atomically; each
+    line cites ``sources[symbol]`` (where the value came from, ``Loaded.sources``), else the
+    default's source."""
     params = params or Parameters()
+    sources = {**default_sources(), **(sources or {})}
     values = params.as_dict()
     lines = ["# mbs parameter file (read with --params FILE.toml). Values in the model's",
              "# convention (per rail: one rail's half of the vehicle; see `mbs params`).",
@@ -233,21 +256,23 @@ def export_toml(path, params: Parameters | None = None, title: str = "") -> None
     for row in Parameters.info():
         k = row["symbol"]
         lines.append(f'{k} = {{ value = {_toml_value(values[k])}, unit = "{row["unit"]}" }}'
-                     f'  # {row["meaning"]}; {row["convention"]}; {row["source"] or "-"}')
+                     f'  # {row["meaning"]}; {row["convention"]}; {sources[k] or "-"}')
     lines += ["", "[meta]", f'source = {json.dumps(title or "mbs params --export")}', ""]
     from ..util.fileio import atomic_write
     with atomic_write(path, "w") as fh:
         fh.write("\n".join(lines))
 
 
-def table(params: Parameters | None = None) -> str:
-    """The ``mbs params`` listing: symbol, value, unit, convention, meaning, source."""
+def table(params: Parameters | None = None, sources: dict | None = None) -> str:
+    """The ``mbs params`` listing: symbol, value, unit, convention, meaning, and the source of
+    each value (``sources``, as export_toml)."""
     values = (params or Parameters()).as_dict()
+    sources = {**default_sources(), **(sources or {})}
     rows = Parameters.info()
     out = [f"{'symbol':<7}{'value':>12}  {'unit':<8}{'convention':<15}meaning [source]"]
     for r in rows:
         out.append(f"{r['symbol']:<7}{values[r['symbol']]:>12.6g}  {r['unit']:<8}{r['convention']:<15}"
-                   f"{r['meaning']} [{r['source'] or '-'}]")
+                   f"{r['meaning']} [{sources[r['symbol']] or '-'}]")
     out.append("per rail: half a whole body (full-vehicle files are halved); per wheel: half a "
                "wheelset; per side: one axle box / bogie side; per motor: one modelled motor; "
                "per rail seat: one rail, half a sleeper")
