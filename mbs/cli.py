@@ -239,6 +239,7 @@ def _parser() -> argparse.ArgumentParser:
     ca = sub.add_parser("cache", help="the spectral engine's receptance cache ($MBS_CACHE or "
                                       "~/.cache/mbs): show its size, or delete it", formatter_class=fmt)
     ca.add_argument("action", choices=("info", "clear"))
+    ap.subcommands = sub.choices        # name -> its parser (main's option suggestions)
     return ap
 
 
@@ -526,7 +527,9 @@ def _irregularity(args) -> int:
                                   f"[m], {IRREGULARITY_CONVENTION}\nx,z")
     status = _write_all([(args.output, write)])
     if status == 0:
-        print(f"{len(x)} points, RMS {np.std(z) * 1e3:.3f} mm", file=sys.stderr)
+        print(f"{len(x)} points, RMS {np.std(z) * 1e3:.3f} mm of this sample ({args.length:g} m, "
+              f"wavelengths {band[0]:g}-{band[1]:g} m; the spectrum's own RMS over that band is "
+              f"{irregularity.band_rms(args.spectrum, band) * 1e3:.3f} mm)", file=sys.stderr)
     return status
 
 
@@ -579,8 +582,27 @@ def _compare(args) -> int:
     return _write_all(writers)
 
 
+def _parse(argv):
+    """Parse the command line; an unknown option gets the closest options of its command as a
+    suggestion ("--sped: did you mean --speed?")."""
+    import difflib
+    ap = _parser()
+    args, extra = ap.parse_known_args(argv)
+    if extra:
+        known = list(ap.subcommands[args.command]._option_string_actions)
+        hints = []
+        for word in extra:
+            if word.startswith("-"):
+                close = difflib.get_close_matches(word.split("=", 1)[0], known, n=2, cutoff=0.6)
+                if close:
+                    hints.append(f"{word}: did you mean {' or '.join(close)}?")
+        ap.subcommands[args.command].error(
+            f"unrecognized arguments: {' '.join(extra)}" + (f" ({'; '.join(hints)})" if hints else ""))
+    return args
+
+
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    args = _parse(argv)
     try:
         return {"simulate": _simulate, "modes": _modes, "irregularity": _irregularity,
                 "params": _params_command, "compare": _compare, "cache": _cache,

@@ -78,19 +78,23 @@ def test_point_weights_rigid_and_flexible():
 FLEX = Scenario(speed_kmh=200.0, duration=1.0, carbody="flexible")
 
 
-def test_newmark_and_exudyn_agree_on_the_flexible_body():
+@pytest.mark.parametrize("kinematics", ["small-angle", "exact"])
+def test_newmark_and_exudyn_agree_on_the_flexible_body(kinematics):
+    """The model's own (small-angle) suspension to AGREEMENT; Exudyn's default native
+    connectors to AGREEMENT_EXACT (their O(pitch^2) geometry, docs/exudyn.md)."""
     pytest.importorskip("exudyn")
-    from test_exudyn import AGREEMENT, nrms
+    from test_exudyn import AGREEMENT, AGREEMENT_EXACT, nrms
+    bound = AGREEMENT if kinematics == "small-angle" else AGREEMENT_EXACT
     a = simulate(FLEX, "newmark", progress=False)
-    b = simulate(FLEX, "exudyn", progress=False)
+    b = simulate(FLEX, "exudyn", progress=False, kinematics=kinematics)
     assert a.coords == b.coords == coords(2)
     for name in ("carbody_z_acc", "carbody_bending1_acc", "carbody_bending2_acc",
                  "carbody_bogie1_z_acc", "carbody_bogie2_z_acc", "motor1_z_acc", "wheel1_force"):
-        assert nrms(b.signal(name), a.signal(name)) < AGREEMENT, name
+        assert nrms(b.signal(name), a.signal(name)) < bound, name
     ma, mb = a.metrics(), b.metrics()
     for k, ref in ma.items():
         if isinstance(ref, float) and ref != 0.0:
-            assert abs(mb[k] - ref) <= AGREEMENT * abs(ref), k
+            assert abs(mb[k] - ref) <= bound * abs(ref), k
     # the centre signal is the floor point at x = 0, bending included
     w0 = carbody_point_weights(FLEX.params, 0.0, a.coords)
     assert np.array_equal(a.signal("carbody_z_acc"), a.a @ w0)

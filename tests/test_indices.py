@@ -48,10 +48,11 @@ def test_floor_points_are_the_rigid_body_at_the_bogie_pivots(run):
     assert m["carbody_bogie1_z_acc_rms"] > m["carbody_z_acc_rms"]      # pitch adds at the ends
 
 
-def check_motor_balance(run):
+def check_motor_balance(run, tol=1e-8):
     """Mm a_zm = -(sum over hangers and bearing of w[zm] f) + Mm e w^2 cos(w t) and
     Jm a_bm = -(sum of w[bm] f) for every motor at every step: the signs and lever arms of the
-    connector forces against the engine's own equations of motion."""
+    connector forces against the engine's own equations of motion (to ``tol`` of the inertia
+    force)."""
     p = run.params
     omega = run.inputs["rotor_speed"]
     unbalance = p.Mm * p.e * omega**2 * np.cos(omega * run.t)
@@ -62,8 +63,8 @@ def check_motor_balance(run):
         pitch = sum(cons[f"motor{i}_{s}"].w[IDX[f"bm{i}"]] * run.signal(n) for s, n in names.items())
         inertia_z = p.Mm * run.a[:, IDX[f"zm{i}"]]
         inertia_b = p.Jm * run.a[:, IDX[f"bm{i}"]]
-        assert np.abs(inertia_z + bounce - unbalance).max() < 1e-8 * np.abs(inertia_z).max()
-        assert np.abs(inertia_b + pitch).max() < 1e-8 * np.abs(inertia_b).max()
+        assert np.abs(inertia_z + bounce - unbalance).max() < tol * np.abs(inertia_z).max()
+        assert np.abs(inertia_b + pitch).max() < tol * np.abs(inertia_b).max()
 
 
 def test_motor_forces_balance_the_motors_inertia(run):
@@ -74,7 +75,13 @@ def test_motor_forces_balance_the_motors_inertia(run):
 
 
 def test_motor_forces_balance_in_the_multibody_engine():
-    check_motor_balance(simulate(Scenario(duration=0.4, seed=2), "exudyn", progress=False))
+    """Exudyn's small-angle suspension is the model's equation (1e-8). Its default native
+    connectors have exact lever arms x cos(pitch): the hangers' static preload (~1 kN) on an arm
+    that changes by x beta0 theta (static and dynamic pitch, 2e-4 and 1e-3 rad) leaves 1.7e-6
+    of the pitch inertia moment, so 1e-5 there."""
+    sc = Scenario(duration=0.4, seed=2)
+    check_motor_balance(simulate(sc, "exudyn", progress=False, kinematics="small-angle"))
+    check_motor_balance(simulate(sc, "exudyn", progress=False), tol=1e-5)
 
 
 def test_air_gap_ratio_and_unloading(run):

@@ -31,7 +31,7 @@ SIGNALS = ("carbody_z_acc", "carbody_pitch_acc", "frame1_z_acc", "frame1_pitch_a
 def test_engines_agree_with_gamma_and_beta_off_the_default():
     sc = Scenario(duration=0.2, seed=3, newmark_gamma=0.6, newmark_beta=0.3025)
     a = simulate(sc, "newmark", progress=False)
-    b = simulate(sc, "exudyn", progress=False)
+    b = simulate(sc, "exudyn", progress=False, kinematics="small-angle")     # the same equations
     for name in SIGNALS:
         assert nrms(b.signal(name), a.signal(name)) < 1e-6, name
     # and the scheme matters: the numerical damping of gamma = 0.6 changes the wheel force

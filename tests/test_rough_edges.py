@@ -186,3 +186,36 @@ def test_modes_split_by_fore_aft_symmetry(motor):
         if abs(a["frequency_hz"] - b["frequency_hz"]) < 1e-3 * a["frequency_hz"] and \
                 a["symmetry"] != b["symmetry"]:
             assert a["label"] != b["label"], (a["label"], a["frequency_hz"])
+
+
+def test_mistyped_option_gets_a_suggestion(capsys):
+    from mbs.cli import main
+    with pytest.raises(SystemExit) as info:
+        main(["simulate", "--sped", "300"])
+    assert info.value.code == 2
+    assert "--sped: did you mean --speed" in capsys.readouterr().err
+
+
+def test_exudyn_progress_counts_each_step_once(monkeypatch):
+    """The bar ends at the number of steps (it counted the initial state as 500 steps: 20500
+    of 20000)."""
+    import contextlib
+    pytest.importorskip("exudyn")
+    from mbs import Scenario
+    from mbs.engines.exudyn import build_system, system as exudyn_system
+    counted = []
+
+    class Bar:
+        def update(self, n=1):
+            counted.append(n)
+
+    @contextlib.contextmanager
+    def fake_bar(total, desc, enabled=True, unit="step"):
+        counted.append(-total)
+        yield Bar()
+    monkeypatch.setattr(exudyn_system, "progress_bar", fake_bar)
+    sc = Scenario(duration=0.6, track="rigid")          # 1200 steps, not a multiple of 500
+    system = build_system(sc)
+    system.solve(progress=True)
+    system.release()
+    assert counted[0] == -sc.steps and sum(counted[1:]) == sc.steps

@@ -225,18 +225,22 @@ def nrms(x, ref):
 
 @pytest.mark.parametrize("base", ["rigid", "elastic"])
 def test_newmark_and_exudyn_agree_on_slab_track(base):
+    """Exudyn's small-angle suspension (the model's equations) to 1e-6, its default native
+    connectors to 3e-5 (their O(pitch^2) geometry, docs/exudyn.md)."""
     pytest.importorskip("exudyn")
     sc = Scenario(track="slab", slab_base=base, duration=0.6, speed_kmh=300)
-    a, b = simulate(sc, "newmark", progress=False), simulate(sc, "exudyn", progress=False)
-    for name in ("x", "a", "P", "zr"):
-        A, B = getattr(a, name), getattr(b, name)
-        live = np.std(A, axis=0) > 0
-        d = np.sqrt(np.mean((A - B)[:, live] ** 2, axis=0)) / np.std(A[:, live], axis=0)
-        assert d.max() < 1e-6, (name, d.max())
-    ma, mb = a.metrics(), b.metrics()
-    for k, ref in ma.items():
-        if isinstance(ref, float) and ref != 0.0:
-            assert abs(mb[k] - ref) <= 1e-6 * abs(ref), k
+    a = simulate(sc, "newmark", progress=False)
+    for kinematics, bound in (("small-angle", 1e-6), ("exact", 3e-5)):
+        b = simulate(sc, "exudyn", progress=False, kinematics=kinematics)
+        for name in ("x", "a", "P", "zr"):
+            A, B = getattr(a, name), getattr(b, name)
+            live = np.std(A, axis=0) > 0
+            d = np.sqrt(np.mean((A - B)[:, live] ** 2, axis=0)) / np.std(A[:, live], axis=0)
+            assert d.max() < bound, (kinematics, name, d.max())
+        ma, mb = a.metrics(), b.metrics()
+        for k, ref in ma.items():
+            if isinstance(ref, float) and ref != 0.0:
+                assert abs(mb[k] - ref) <= bound * abs(ref), (kinematics, k)
 
 
 def test_slab_track_is_stiffer_than_ballasted():

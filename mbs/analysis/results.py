@@ -296,50 +296,60 @@ class Result:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        from matplotlib.ticker import LogFormatter, NullFormatter
 
-        rows = [([f"motor{motor}_z_acc"], "m/s²"), ([f"motor{motor}_pitch_acc"], "rad/s²"),
-                ([f"motor{motor}_clearance"], "m")]
+        # (signals, unit shown, factor from SI, PSD band in Hz): forces in kN, small
+        # displacements in mm, each PSD over the band its signal is read in (the car body's
+        # ride band 0.5-40 Hz, the motors up to 300 Hz, the wheel-rail contact to 400 Hz)
+        rows = [([f"motor{motor}_z_acc"], "m/s²", 1.0, (0.0, 300.0)),
+                ([f"motor{motor}_pitch_acc"], "rad/s²", 1.0, (0.0, 300.0)),
+                ([f"motor{motor}_clearance"], "mm", 1e3, (0.0, 300.0))]
         if self.inputs["motor"] != "isolated":
-            rows += [(["carbody_z_acc"], "m/s²"), (["carbody_bogie1_z_acc"], "m/s²"),
-                     (["carbody_bogie2_z_acc"], "m/s²")]
+            rows += [([p + "_z_acc"], "m/s²", 1.0, (0.5, 40.0))
+                     for p in ("carbody", "carbody_bogie1", "carbody_bogie2")]
         if self.P is not None:
-            rows += [([f"wheel{i}_force" for i in range(1, 5)], "N"),
-                     ([f"rail{i}_deflection" for i in range(1, 5)], "m")]
-        fig, axes = plt.subplots(len(rows), 2, figsize=(12, 2.6 * len(rows)), constrained_layout=True,
-                                 squeeze=False)
+            rows += [([f"wheel{i}_force" for i in range(1, 5)], "kN", 1e-3, (0.0, 400.0)),
+                     ([f"rail{i}_deflection" for i in range(1, 5)], "mm", 1e3, (0.0, 400.0))]
+        fig, axes = plt.subplots(len(rows), 2, figsize=(12, 2.6 * len(rows)), squeeze=False)
         w = self.window
         m = self.comfort_metrics()
-        for (names, unit), (ax_t, ax_f) in zip(rows, axes):
+        for (names, unit, k, band), (ax_t, ax_f) in zip(rows, axes):
             peak = 0.0
             for name in names:
                 label = name.split("_")[0] if len(names) > 1 else None
-                ax_t.plot(self.t[w], self.signal(name)[w], lw=0.5, label=label)
+                ax_t.plot(*_envelope(self.t[w], k * self.signal(name)[w]), lw=0.5, label=label)
                 f, S = self.psd(name)
-                ax_f.semilogy(f[1:], S[1:], lw=0.8, label=label)
-                peak = max(peak, float(np.max(S[1:], initial=0.0)))
+                inside = (f >= band[0]) & (f <= band[1]) & (f > 0)
+                ax_f.semilogy(f[inside], k * k * S[inside], lw=0.8, label=label)
+                peak = max(peak, float(np.max(k * k * S[inside], initial=0.0)))
             what = names[0] if len(names) == 1 else names[0].replace("1_", "_", 1).replace("_", " ")
             ax_t.set_ylabel(f"{what}\n[{unit}]")
             ax_t.set_xlabel("t [s]")
             ax_t.grid(alpha=0.3)
             ax_f.set_ylabel(f"PSD [({unit})²/Hz]")
             ax_f.set_xlabel("f [Hz]")
-            ax_f.set_xlim(0, min(f[-1], 400.0))
+            ax_f.set_xlim(band[0], min(f[-1], band[1]))
             if peak > 0:        # eight decades below the peak: the roundoff floor is not of interest
                 ax_f.set_ylim(peak * 1e-8, peak * 3)
-            ax_f.grid(alpha=0.3, which="both")
+            # plain-text decade labels: mathtext ones ($10^{-3}$) took most of the drawing time
+            ax_f.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
+            ax_f.yaxis.set_minor_formatter(NullFormatter())
+            ax_f.grid(alpha=0.3, which="major")
             if len(names) > 1:
                 ax_t.legend(fontsize=7, ncol=4, loc="upper right")
-                ax_t.set_title(", ".join(f"{n.split('_')[0]} {self.signal(n)[w].min():.3g} to "
-                                         f"{self.signal(n)[w].max():.3g}" for n in names)
+                ax_t.set_title(", ".join(f"{n.split('_')[0]} {k * self.signal(n)[w].min():.3g} to "
+                                         f"{k * self.signal(n)[w].max():.3g}" for n in names)
                                + f" {unit}", fontsize=8)
                 continue
             name = names[0]
-            title = f"RMS {self.rms(name):.4g} {unit}, max |·| {self.max_abs(name):.4g} {unit}"
+            title = (f"RMS {k * self.rms(name):.4g} {unit}, max |·| {k * self.max_abs(name):.4g} "
+                     f"{unit}")
             point = name[:-len("_z_acc")]
             if name.endswith("_z_acc") and point in CARBODY_POINTS:
                 title += (f", Sperling {m[f'{point}_sperling_z']:.3f}, "
                           f"ISO 2631 a_w {m[f'{point}_iso2631_z']:.4g} {unit}")
             ax_t.set_title(title, fontsize=9)
+        fig.tight_layout(rect=(0, 0, 1, 0.98))
         from .summary import setting
         sc = self.inputs
         fig.suptitle(f"{self.engine}: {sc['speed_kmh']} km/h, {setting(sc)}", fontsize=10)
@@ -385,15 +395,20 @@ def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
         discard=scenario.discard, wall_time_s=time.perf_counter() - start,
         coords=model.vehicle.coords,
         warnings=(discretisation_warnings(scenario, engine) + plausibility_warnings(scenario.params)
-                  + air_gap_warnings(x, model.vehicle.coords, scenario.params.g0)),
+                  + air_gap_warnings(x, model.vehicle.coords, scenario.params)),
     )
 
 
-def air_gap_warnings(x: np.ndarray, coords: tuple, g0: float) -> list[str]:
+def air_gap_warnings(x: np.ndarray, coords: tuple, p: Parameters) -> list[str]:
     """A line for each motor whose stator-rotor displacement |zm - zw| (x: histories over the
-    full coordinates, from the equilibrium) reaches the air gap g0: the rotor would touch the
-    stator, which the model does not represent."""
+    full coordinates, from the equilibrium) reaches the air gap g0 a user gave: the rotor would
+    touch the stator, which the model does not represent. The default g0 is a placeholder
+    (docs/indices.md): with the paper's soft bearing Kmb the default run moves the stator by
+    more than it, so only a g0 that was set is checked."""
     out = []
+    g0 = p.g0
+    if g0 == Parameters().g0:
+        return out
     for i in range(1, 5):
         zm, zw = f"zm{i}", f"zw{i}"
         if zm not in coords or zw not in coords:
@@ -405,3 +420,17 @@ def air_gap_warnings(x: np.ndarray, coords: tuple, g0: float) -> list[str]:
                        f"{peak / g0:.2f} >= 1): the rotor would touch the stator, which the model "
                        "does not represent")
     return out
+
+
+def _envelope(t: np.ndarray, y: np.ndarray, buckets: int = 2000):
+    """(t, y) for drawing: a long record as the min and max of each of ``buckets`` stretches,
+    in time order (every peak stays; drawing 20 000 points per line cost seconds)."""
+    n = y.size
+    if n <= 2 * buckets:
+        return t, y
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    tt = np.repeat(t[edges[:-1]], 2)
+    yy = np.column_stack([lo, hi]).ravel()
+    return tt, yy
