@@ -219,3 +219,29 @@ def test_exudyn_progress_counts_each_step_once(monkeypatch):
     system.solve(progress=True)
     system.release()
     assert counted[0] == -sc.steps and sum(counted[1:]) == sc.steps
+
+
+@pytest.mark.parametrize("engine", ["newmark", "spectral"])
+def test_plots_read_in_units_and_bands(engine, tmp_path, monkeypatch):
+    """PSDs over each signal's band (the car body's 0.5-40 Hz), forces in kN, the clearance in
+    mm, units in the titles (issue 27, item 8)."""
+    import matplotlib.figure
+    from mbs import Scenario, simulate
+    figures = []
+    saved = matplotlib.figure.Figure.savefig
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        lambda self, *a, **kw: (figures.append(self), saved(self, *a, **kw))[1])
+    res = simulate(Scenario(duration=2.0), engine, progress=False)
+    res.plot(str(tmp_path / "p.png"))
+    axes = figures[0].axes
+    labels = {ax.get_ylabel(): ax for ax in axes}
+    if engine == "spectral":           # one PSD per signal, its name in the label
+        car = next(ax for y, ax in labels.items() if y.startswith("carbody_z_acc"))
+    else:                              # rows of (history, PSD)
+        car = next(axes[i + 1] for i in range(0, len(axes), 2)
+                   if axes[i].get_ylabel().startswith("carbody_z_acc"))
+    assert car.get_xlim()[0] == pytest.approx(0.5) and car.get_xlim()[1] <= 40.0
+    assert any("kN" in y for y in labels) and not any("[N]" in y or "(N)" in y for y in labels)
+    assert any("clearance" in y and "mm" in y for y in labels)
+    assert all(any(u in ax.get_title() for u in ("m/s²", "rad/s²", "mm", "kN"))
+               for ax in axes if ax.get_title())

@@ -145,17 +145,26 @@ class SpectralResult:
                  "carbody_z_acc", "carbody_bogie1_z_acc"] + ([f"wheel{motor}_force"] if f"wheel{motor}_force" in self.spectra else [])
         fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.4 * len(names)), constrained_layout=True)
         for name, ax in zip(names, np.atleast_1d(axes)):
+            # (unit shown, factor from SI, band in Hz), as the time-domain plot
+            unit, k, band = ((("kN", 1e-3, (0.0, 400.0)) if name.endswith("_force") else
+                              ("mm", 1e3, (0.0, 300.0)) if name.endswith("clearance") else
+                              ("rad/s²", 1.0, (0.0, 300.0)) if "pitch" in name else
+                              ("m/s²", 1.0, (0.5, 40.0)) if name.startswith("carbody") else
+                              ("m/s²", 1.0, (0.0, 300.0))))
             f, S = self.psd(name)
-            ax.semilogy(f, S, lw=0.8)
-            if np.max(S, initial=0.0) > 0:     # eight decades below the peak are readable
-                ax.set_ylim(np.max(S) * 1e-8, np.max(S) * 3)
-            unit = "N" if name.endswith("_force") else "m" if name.endswith("clearance") else \
-                "rad/s²" if "pitch" in name else "m/s²"
+            inside = (f >= band[0]) & (f <= band[1])
+            ax.semilogy(f[inside], k * k * S[inside], lw=0.8)
+            peak = float(np.max(k * k * S[inside], initial=0.0))
+            if peak > 0:     # eight decades below the peak are readable
+                ax.set_ylim(peak * 1e-8, peak * 3)
+            if inside.any():                # the frequency grid ends with the input's band
+                ax.set_xlim(band[0], min(band[1], float(f[inside].max())))
             ax.set_ylabel(f"{name}\nPSD [({unit})²/Hz]")
             ax.grid(alpha=0.3, which="both")
-            ax.set_title(f"RMS {math.sqrt(self.variance(name)):.4g} (unbalance line "
-                         f"{abs(self.lines[name]):.3g} at {self.inputs['rotor_speed'] / (2 * np.pi):.1f} Hz)",
-                         fontsize=9)
+            line = abs(self.lines[name])
+            ax.set_title(f"expected RMS {k * math.sqrt(self.variance(name)):.4g} {unit}; unbalance "
+                         f"line: amplitude {k * line:.3g} {unit} at "
+                         f"{self.inputs['rotor_speed'] / (2 * np.pi):.1f} Hz", fontsize=9)
         np.atleast_1d(axes)[-1].set_xlabel("f [Hz]")
         from ...analysis.summary import setting
         fig.suptitle(f"spectral: {self.inputs['speed_kmh']} km/h, {setting(self.inputs)}", fontsize=10)
