@@ -577,6 +577,8 @@ def _compare(args) -> int:
     from .analysis import compare
     c = compare.compare(args.measured, args.run, args.signal, args.band, args.discard)
     print(compare.summary(c))
+    for w in c["warnings"]:             # also in the JSON ("warnings")
+        print(f"warning: {w}", file=sys.stderr)
     writers = [(p, w) for p, w in ((args.json, lambda path: compare.to_json(c, path)),
                                    (args.plot, lambda path: compare.plot(c, path))) if p]
     return _write_all(writers)

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..util.errors import ParameterError
+from .results import signal_unit
 
 G = 9.81
 DEFAULT_BANDS = ((1.0, 10.0), (10.0, 100.0), (100.0, 400.0))
@@ -62,6 +63,9 @@ def _read_csv(path: Path, signal: str):
                              "columns, all of the same length")
     data = np.array(rows)
     col, label = 1, None
+    time_label = header[0] if header else None
+    scale = _time_scale(name, time_label, text)
+    data[:, 0] *= scale
     if data.shape[1] > 2:
         if header is None or signal not in header:
             raise ParameterError(f"compare: {name} has {data.shape[1]} columns; it needs a header "
@@ -70,6 +74,30 @@ def _read_csv(path: Path, signal: str):
     if header is not None and len(header) == data.shape[1]:
         label = header[col]
     return data[:, 0], data[:, col], label
+
+
+# what a time column's label may say, and the factor to seconds
+TIME_UNITS = (("ms", 1e-3), ("us", 1e-6), ("µs", 1e-6), ("s", 1.0))
+
+
+def _time_scale(name: str, label: str | None, text: str) -> float:
+    """Seconds per unit of the first column, read from its label (``t``, ``t_s``, ``time [s]``,
+    ``t_ms``, ``time (ms)``); a record whose first column is a position (``x``, ``x [m]``, a
+    ``track position`` comment: a track profile) is refused, it is no time record."""
+    if "track position" in text[:2000].lower():
+        raise ParameterError(f"compare: {name} is a track profile (positions in m), not a time "
+                             "record; compare takes a time history (time, value)")
+    if label is None:
+        return 1.0
+    low = label.strip().lower()
+    words = [w for w in re.split(r"[\s_\[\]\(\)/]+", low) if w]
+    if not words or words[0] not in ("t", "time"):
+        raise ParameterError(f"compare: {name}: the first column is labelled {label!r}, not a time "
+                             "(t, time, t_s, t_ms); compare takes a time history (time, value)")
+    for unit, factor in TIME_UNITS:
+        if unit in words[1:]:
+            return factor
+    return 1.0
 
 
 def read_record(path, signal: str):
@@ -145,17 +173,34 @@ def compare(measured, run, signal: str, bands=None, discard: float = 0.0) -> dic
     fm, Sm = _welch(ym - ym.mean(), fs_m)
     fr, Sr = _welch(yr - yr.mean(), fs_r)
     from scipy.integrate import trapezoid
-    octaves = []
+    octaves, unresolved = [], []
     k = math.ceil(math.log2(f_low * math.sqrt(2)))
     while 2 ** k * math.sqrt(2) <= f_top * 1.0001:
         c = 2.0 ** k
         lo, hi = c / math.sqrt(2), c * math.sqrt(2)
+        # a band needs two Welch bins of each record inside it and power in both
+        bins = min(np.count_nonzero((f >= lo) & (f <= hi)) for f in (fm, fr))
         pm = trapezoid(np.interp(np.linspace(lo, hi, 64), fm, Sm), np.linspace(lo, hi, 64))
         pr = trapezoid(np.interp(np.linspace(lo, hi, 64), fr, Sr), np.linspace(lo, hi, 64))
-        octaves.append({"centre_hz": c, "measured_power": float(pm), "run_power": float(pr),
-                        "psd_ratio": float(pm / pr) if pr > 0 else math.inf})
+        if bins < 2 or not (pm > 0 and pr > 0):
+            unresolved.append(c)
+        else:
+            octaves.append({"centre_hz": c, "measured_power": float(pm), "run_power": float(pr),
+                            "psd_ratio": float(pm / pr)})
         k += 1
-    return {"signal": signal, "measured": str(measured), "run": str(run), "note": note,
+    warnings = []
+    dur_m, dur_r = float(tm[-1] - tm[0]), float(tr[-1] - tr[0])
+    if not 0.1 <= dur_m / dur_r <= 10.0:
+        warnings.append(f"the measured record lasts {dur_m:g} s and the run {dur_r:g} s (ratio "
+                        f"{dur_m / dur_r:.3g}): are both in seconds, and of the same event?")
+    if not 0.1 <= fs_m / fs_r <= 10.0:
+        warnings.append(f"the measured record is sampled at {fs_m:g} Hz and the run at {fs_r:g} Hz: "
+                        f"the comparison stops at {f_top:.4g} Hz, 0.8 of the lower Nyquist frequency")
+    if unresolved:
+        warnings.append("octave bands left out, not resolved by the records (fewer than two PSD "
+                        "bins, or no power): " + ", ".join(f"{c:g} Hz" for c in unresolved))
+    return {"signal": signal, "unit": signal_unit(signal), "warnings": warnings,
+            "measured": str(measured), "run": str(run), "note": note,
             "discard_s": discard, "fs_hz": {"measured": fs_m, "run": fs_r},
             "duration_s": {"measured": float(tm[-1] - tm[0]), "run": float(tr[-1] - tr[0])},
             "bands": rows, "octaves": octaves,
@@ -169,8 +214,9 @@ def summary(c: dict) -> str:
              f"({c['duration_s']['run']:.2f} s at {c['fs_hz']['run']:g} Hz, first {c['discard_s']:g} s left out)"]
     if c["note"]:
         lines.append(f"  ({c['note']})")
+    u = c["unit"]
     lines.append(f"{'band [Hz]':<16}{'RMS meas':>12}{'RMS run':>12}{'ratio':>8}{'max meas':>12}"
-                 f"{'max run':>12}{'ratio':>8}")
+                 f"{'max run':>12}{'ratio':>8}   [{u}]")
     for r in c["bands"]:
         lo, hi = r["band_hz"]
         lines.append(f"{f'{lo:.3g}-{hi:.4g}':<16}{r['measured_rms']:12.4g}{r['run_rms']:12.4g}"
@@ -198,7 +244,7 @@ def plot(c: dict, path) -> None:
         f, S = (np.asarray(v) for v in c["psd"][key])
         a1.loglog(f[1:], S[1:], style, lw=0.9, label=key)
     a1.set_xlabel("f [Hz]")
-    a1.set_ylabel(f"PSD of {c['signal']} [unit²/Hz]")
+    a1.set_ylabel(f"PSD of {c['signal']} [({c['unit']})²/Hz]")
     a1.grid(alpha=0.3, which="both")
     a1.legend()
     oc = c["octaves"]
@@ -212,8 +258,8 @@ def plot(c: dict, path) -> None:
     bins = np.linspace(-lim, lim, 61)
     a3.hist(ym - ym.mean(), bins=bins, density=True, histtype="step", label="measured")
     a3.hist(yr - yr.mean(), bins=bins, density=True, histtype="step", ls="--", label="run")
-    a3.set_xlabel(f"{c['signal']} (mean removed)")
-    a3.set_ylabel("probability density")
+    a3.set_xlabel(f"{c['signal']} (mean removed) [{c['unit']}]")
+    a3.set_ylabel(f"probability density [1/({c['unit']})]")
     r = c["bands"][0]
     a3.set_title(f"RMS ratio {r['rms_ratio']:.3f}, max ratio {r['max_ratio']:.3f} "
                  f"({r['band_hz'][0]:.3g}-{r['band_hz'][1]:.4g} Hz)", fontsize=9)
