@@ -94,24 +94,43 @@ class StoreError(RuntimeError):
 
 
 def prune_store(path, keep) -> int:
-    """Rewrite the store with only the records whose key is in ``keep``; returns how many went."""
+    """Rewrite the store with only the records whose key is in ``keep``; returns how many went.
+
+    Holds the store's lock while it rewrites (StoreError if a sweep holds it). The rewrite is a
+    new file put in place atomically, under the name a symlink points to; a store with other hard
+    links is left as it is (a warning says so), since the new file would split them into two
+    stores."""
     from mbs.util.fileio import atomic_write
     p = Path(path)
     if not p.exists():
         return 0
-    kept, dropped = [], 0
-    for line in p.read_bytes().splitlines():
+    p = p.resolve()
+    lock = _lock_store(p)
+    try:
+        links = os.fstat(lock.fileno()).st_nlink
+        if links > 1:
+            print(f"warning: {p}: not pruned, the store has {links - 1} other hard link"
+                  f"{'s' * (links > 2)} that would keep the old records", file=sys.stderr)
+            return 0
+        kept, dropped = [], 0
+        for line in p.read_bytes().splitlines():
+            try:
+                key = json.loads(line.decode("utf-8"))["key"]
+            except (ValueError, KeyError, TypeError, IndexError):
+                key = None
+            if isinstance(key, str) and key in keep:
+                kept.append(line)
+            else:
+                dropped += 1
         try:
-            key = json.loads(line.decode("utf-8"))["key"]
-        except (ValueError, KeyError, TypeError, IndexError):
-            key = None
-        if isinstance(key, str) and key in keep:
-            kept.append(line)
-        else:
-            dropped += 1
-    with atomic_write(p, "wb") as f:
-        f.write(b"".join(line + b"\n" for line in kept))
-    return dropped
+            with atomic_write(p, "wb") as f:
+                f.write(b"".join(line + b"\n" for line in kept))
+        except OSError as exc:
+            raise StoreError(f"the store {str(path)!r} could not be pruned ({exc}); it is "
+                             "unchanged") from None
+        return dropped
+    finally:
+        lock.close()
 
 
 def _is_record(rec) -> bool:
@@ -155,61 +174,63 @@ def load_store(path) -> dict:
     return out
 
 
-def _end_torn_line(path) -> None:
-    """A kill during a write can leave a partial last line; end it so new records start clean."""
-    p = Path(path)
-    if p.exists() and p.stat().st_size:
-        with open(p, "rb+") as f:
-            f.seek(-1, os.SEEK_END)
-            if f.read(1) != b"\n":
-                f.write(b"\n")
+def _end_torn_line(store) -> None:
+    """A kill during a write can leave a partial last line; end it so new records start clean.
+    ``store`` is the locked store (``_lock_store``)."""
+    size = os.fstat(store.fileno()).st_size
+    if size and os.pread(store.fileno(), 1, size - 1) != b"\n":
+        _write(store, b"\n")
 
 
-def _append(path, rec) -> None:
-    """One record as one line, written with a single write and fsynced: a kill leaves at most
-    a torn last line, which load_store skips."""
-    line = (json.dumps(normalise(rec)) + "\n").encode()
-    with open(path, "ab") as f:
-        f.write(line)
-        f.flush()
-        os.fsync(f.fileno())
+def _append(store, rec) -> None:
+    """One record as one line, written with a single write to the locked store and fsynced: a
+    kill leaves at most a torn last line, which load_store skips."""
+    _write(store, (json.dumps(normalise(rec)) + "\n").encode())
+
+
+def _write(store, data: bytes) -> None:
+    try:
+        view = memoryview(data)
+        while view:                             # a write to a regular file is whole but for a full disk
+            view = view[store.write(view):]
+        os.fsync(store.fileno())
+    except OSError as exc:                      # a full disk: one line; resume is exact
+        raise StoreError(f"the store {store.name!r} cannot be written ({exc.strerror or exc}); "
+                         "the finished cases are kept, run the sweep again to resume") from None
 
 
 def _check_store(path) -> None:
-    """Refuse, before any work, a store that cannot be written."""
+    """Refuse, before any work, a store that cannot be written, or whose folder cannot (the
+    store is rewritten in place by ``prune_store`` through a temporary file next to it)."""
+    from mbs.util.fileio import writable_folder
     p = Path(path)
     if p.is_dir():
         raise StoreError(f"the store {str(p)!r} is a folder; give a file name (e.g. {p / 'sweep.jsonl'})")
-    try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        with open(p, "ab"):
-            pass
-    except OSError as exc:
-        raise StoreError(f"the store {str(p)!r} cannot be written: {exc}") from None
+    why = writable_folder(p.resolve().parent)
+    if why:
+        raise StoreError(f"the store {str(p)!r} cannot be written: its folder is not writable ({why})")
 
 
 def _lock_store(path):
-    """An exclusive lock on ``<store>.lock`` for the sweep's life (released by the system when the
-    process ends, even by kill -9); a second sweep on the same store is refused."""
+    """The store opened for appending, with an exclusive lock on the file itself for the sweep's
+    life (``mbs.util.filelock``): whatever name reaches the file (a symlink, a hard link, another
+    relative path), a second sweep on it is refused, so each case is run and stored once. The
+    system releases the lock when the process ends, even by kill -9."""
+    from mbs.util.filelock import FileLocked, lock_file
     try:
-        import fcntl
-    except ImportError:                       # not POSIX: no lock
-        return None
-    lock = open(f"{path}.lock", "a+")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        lock.seek(0)
-        holder = lock.read().strip()
-        lock.close()
+        return lock_file(path)
+    except FileLocked as exc:
         raise StoreError(f"the store {str(path)!r} is in use by another sweep"
-                         f"{' (process ' + holder + ')' if holder else ''}; wait for it to end "
+                         f"{f' (process {exc.holder})' if exc.holder else ''}; wait for it to end "
                          "or use another store") from None
-    lock.seek(0)
-    lock.truncate()
-    lock.write(str(os.getpid()))
-    lock.flush()
-    return lock
+    except OSError as exc:
+        raise StoreError(f"the store {str(path)!r} cannot be written: {exc}") from None
+
+
+def store_holder(path) -> int | None:
+    """The pid of the sweep holding the store ``path`` (Linux), else None."""
+    from mbs.util.filelock import lock_holder
+    return lock_holder(path)
 
 
 def dask_address(dask: str | None) -> str | None:
@@ -245,7 +266,7 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
     _check_store(store)
     lock = _lock_store(store)
     try:
-        _end_torn_line(store)
+        _end_torn_line(lock)
         done = load_store(store)
         todo, seen = [], {k for k, rec in done.items() if "error" not in rec}   # failures are retried
         for c in cases:
@@ -257,7 +278,7 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
                    disable=not progress)
 
         def finished(rec):
-            _append(store, rec)
+            _append(lock, rec)
             done[rec["key"]] = rec
             bar.update()
 
@@ -273,8 +294,7 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
         finally:
             bar.close()
     finally:
-        if lock is not None:
-            lock.close()
+        lock.close()
     return [done[case_key(c)] for c in cases]
 
 

@@ -246,6 +246,70 @@ def test_a_second_sweep_on_the_same_store_is_refused(tmp_path):
     assert "metrics" in sweep.run_sweep([QUICK], store, workers=1, progress=False)[0]
 
 
+@pytest.mark.parametrize("name", ["symlink", "hardlink", "relative"])
+def test_the_lock_is_on_the_store_itself_whatever_its_name(tmp_path, monkeypatch, name):
+    store = tmp_path / "real.jsonl"
+    held = sweep._lock_store(store)
+    other = tmp_path / "other.jsonl"
+    if name == "symlink":
+        other.symlink_to(store)
+    elif name == "hardlink":
+        os.link(store, other)
+    else:
+        monkeypatch.chdir(tmp_path)
+        other = Path("sub/../real.jsonl")
+        (tmp_path / "sub").mkdir()
+    monkeypatch.setattr(sweep, "run_case", lambda c: pytest.fail("a case ran twice"))
+    try:
+        assert not Path(f"{store}.lock").exists()     # no lock file whose removal lets one in
+        with pytest.raises(sweep.StoreError, match=rf"in use by another sweep \(process {os.getpid()}\)"):
+            sweep.run_sweep([QUICK], other, workers=1, progress=False)
+        with pytest.raises(sweep.StoreError, match="in use"):
+            sweep.prune_store(other, set())
+    finally:
+        held.close()
+    assert store.read_bytes() == b""
+
+
+def test_two_sweeps_through_other_names_store_each_case_once(tmp_path):
+    store = tmp_path / "s.jsonl"
+    store.touch()
+    (tmp_path / "sym.jsonl").symlink_to(store)
+    os.link(store, tmp_path / "hard.jsonl")
+    values = [2e5 * 1.3 ** i for i in range(6)]
+    cmd = [sys.executable, "-m", "studies.sweep", "--param", "Km1", "--values", *map(str, values),
+           "--duration", "0.5", "--workers", "1", "--store"]
+    procs = [subprocess.Popen(cmd + [str(tmp_path / n)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+             for n in ("s.jsonl", "sym.jsonl", "hard.jsonl")]
+    results = [(p.wait(timeout=240), p.stderr.read()) for p in procs]
+    assert sum(rc == 0 for rc, _ in results) >= 1
+    assert all(rc == 0 or (rc == 2 and "in use" in err) for rc, err in results), results
+    keys = [json.loads(line)["key"] for line in store.read_text().splitlines()]
+    assert len(keys) == len(set(keys)) == len(values)           # run and stored exactly once
+
+
+def test_pruning_keeps_a_symlinked_store_and_leaves_hard_links_alone(tmp_path, capsys):
+    store = tmp_path / "s.jsonl"
+    recs = sweep.run_sweep([QUICK, {**QUICK, "seed": 5}], store, workers=1, progress=False)
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(store)
+    assert sweep.prune_store(link, {recs[0]["key"]}) == 1
+    assert link.is_symlink() and len(store.read_text().splitlines()) == 1
+    os.link(store, tmp_path / "hard.jsonl")
+    assert sweep.prune_store(store, set()) == 0 and "hard link" in capsys.readouterr().err
+    assert len(store.read_text().splitlines()) == 1
+
+
+def test_a_full_disk_under_the_store_is_one_line(tmp_path, monkeypatch):
+    store = tmp_path / "full.jsonl"
+    def full(store, data):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(sweep.os, "fsync", lambda fd: full(None, None))
+    with pytest.raises(sweep.StoreError, match="No space left on device.*resume"):
+        sweep.run_sweep([QUICK], store, workers=1, progress=False)
+
+
 def _killing_run_case(case):
     """Kills its own worker the first time (as the OOM killer would), then runs normally."""
     marker = Path(os.environ["MBS_TEST_KILL_MARKER"])
@@ -329,8 +393,7 @@ def test_ctrl_c_during_a_sweep_exits_130_and_keeps_the_store(tmp_path, workers):
     proc = _long_sweep(store, workers)
     try:
         deadline = time.time() + 120                      # wait for the cases to be under way
-        lock = Path(f"{store}.lock")                      # written once the sweep holds the store
-        while time.time() < deadline and not (lock.exists() and lock.read_text().strip() and
+        while time.time() < deadline and not (sweep.store_holder(store) == proc.pid and
                                                (workers == 1 or len(_children(proc.pid)) >= workers)):
             time.sleep(0.2)
         time.sleep(1.0)
