@@ -13,6 +13,9 @@ from .util import blas as _blas
 
 if _blas.started_as_command_line():     # before numpy is imported (below, by numba): mbs.util.blas
     _blas.preset_single_thread()
+    from .util import interrupt as _interrupt
+
+    _interrupt.quit_on_ctrl_c()         # Ctrl-C during the imports: exit 130 (mbs.util.interrupt)
 
 from .util import kernel_cache as _kernel_cache  # noqa: E402
 

@@ -546,6 +546,8 @@ def _compare(args) -> int:
 
 
 def main(argv=None) -> int:
+    from .util.interrupt import restore
+    restore()                           # loaded: Ctrl-C is a KeyboardInterrupt again, handled below
     args = _parser().parse_args(argv)
     try:
         return {"simulate": _simulate, "modes": _modes, "irregularity": _irregularity,

@@ -611,3 +611,26 @@ def test_env_baseline_cache_is_bounded(monkeypatch):
     for seed in range(6):
         ms.baseline_metrics(cond, seed)
     assert [k[1] for k in ms._BASELINES] == [3, 4, 5]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("library", ["numpy", "numba", "scipy"])
+@pytest.mark.parametrize("how", ["module", "script"])
+def test_ctrl_c_while_the_libraries_load_exits_130_without_a_traceback(library, how):
+    import signal
+    import time
+    cmd = ([sys.executable, "-m", "mbs"] if how == "module"
+           else [str(Path(sys.executable).with_name("mbs"))])
+    proc = subprocess.Popen(cmd + ["simulate", "--duration", "0.05", "--track", "rigid", "--quiet"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    maps = Path(f"/proc/{proc.pid}/maps")
+    try:                                 # Ctrl-C once the library's extension modules are loaded
+        deadline = time.time() + 30
+        while time.time() < deadline and proc.poll() is None and f"/{library}/" not in maps.read_text():
+            time.sleep(0.002)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and "Traceback" not in err and "interrupted" in err, err
