@@ -634,3 +634,44 @@ def test_ctrl_c_while_the_libraries_load_exits_130_without_a_traceback(library, 
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130 and "Traceback" not in err and "interrupted" in err, err
+
+
+# --- damaged or odd input files -----------------------------------------------------------------
+def _profile_csv(path, x, header="x,z"):
+    z = 1e-3 * np.sin(2 * np.pi * np.asarray(x, float) / 7.0)
+    path.write_text(header + "\n" + "\n".join(f"{a:.10g},{b:.6g}" for a, b in zip(x, z)) + "\n")
+    return path
+
+
+def test_profile_positions_in_millimetres_or_a_mistyped_position_are_refused(tmp_path):
+    from mbs.excitation.measured import read
+    mm = _profile_csv(tmp_path / "mm.csv", np.arange(0, 400_000_000, 250.0)[:2000])
+    with pytest.raises(ParameterError, match="look like millimetres.*x_mm"):
+        read(mm)
+    assert read(_profile_csv(tmp_path / "mm_ok.csv", np.arange(0, 500_000, 250.0), "x_mm,z_m")).dx == 0.25
+    x = np.arange(0, 400.0, 0.25)
+    x[-1] = 1e9                                    # one typo would resample to 4e9 samples
+    with pytest.raises(ParameterError, match=r"line 1601: x = 1e\+09 follows 399.5.*mistyped"):
+        read(_profile_csv(tmp_path / "typo.csv", x))
+
+
+@pytest.mark.parametrize("how", ["empty", "truncated", "units-not-json", "units-not-dict",
+                                 "units-bad-unit", "object-array"])
+def test_a_damaged_npz_profile_is_one_line(tmp_path, how):
+    from mbs.excitation.measured import read
+    f = tmp_path / "p.npz"
+    x = np.arange(0, 200.0, 0.25)
+    units = {"units-not-json": "{units: m", "units-not-dict": '["m"]',
+             "units-bad-unit": '{"units": {"z": "furlong"}}'}.get(how, '{"units": {"x": "m"}}')
+    if how == "object-array":
+        np.savez(f, x=np.array([object()] * 2, dtype=object), z=x)
+    else:
+        np.savez(f, x=x, z=1e-3 * np.sin(x), units=np.array(units))
+    if how == "empty":
+        f.write_bytes(b"")
+    elif how == "truncated":
+        f.write_bytes(f.read_bytes()[:300])
+    with pytest.raises(ParameterError, match="--profile"):
+        read(f)
+    r = run("simulate", "--engine", "newmark", "--duration", "0.1", "--profile", str(f), "--quiet")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -45,6 +45,10 @@ import numpy as np
 from ..util.errors import ParameterError
 
 MM_LOOKING = 0.05          # m: unlabelled levels beyond this look like millimetres
+# m: unlabelled positions spaced this far or more look like millimetres (track recording cars
+# sample every 0.25-0.5 m, and a 1 m spacing resolves no wavelength under 4 m)
+MM_LOOKING_SPACING = 1.0
+MAX_GAP = 100              # spacings: a larger gap between two positions is a typo, not a record
 MIN_SAMPLES = 16
 SAMPLES_PER_WAVELENGTH = 4
 
@@ -129,16 +133,28 @@ def _parse(path: Path):
 
 
 def _parse_npz(path: Path):
-    """An .npz with arrays x and z (m; a JSON ``units`` entry may say {"z": "mm"})."""
+    """An .npz with arrays x and z (m; a JSON ``units`` entry may say {"units": {"z": "mm"}})."""
     import json
     try:
         with np.load(path) as d:
             if "x" not in d.files or "z" not in d.files:
                 raise ParameterError(f"--profile: {path} must hold arrays x and z, has {d.files}")
             x, z = np.asarray(d["x"], float), np.asarray(d["z"], float)
-            units = json.loads(str(d["units"])).get("units", {}) if "units" in d.files else {}
-    except (OSError, ValueError) as exc:
-        raise ParameterError(f"--profile: cannot read {str(path)!r}: {exc}") from None
+            meta = str(d["units"]) if "units" in d.files else None
+    except ParameterError:
+        raise
+    except Exception as exc:          # empty, truncated, not a zip, pickled or non-numeric arrays
+        raise ParameterError(f"--profile: cannot read {str(path)!r} as an .npz of arrays x and z "
+                             f"({type(exc).__name__}: {exc})") from None
+    units = {}
+    if meta is not None:
+        try:
+            units = json.loads(meta).get("units", {})
+            if not (isinstance(units, dict) and all(units.get(k, "m") in ("m", "mm") for k in "xz")):
+                raise ValueError(f"units of x and z must be 'm' or 'mm', got {units!r}")
+        except (ValueError, AttributeError) as exc:
+            raise ParameterError(f"--profile: {path}: its 'units' entry must be JSON like "
+                                 f'{{"units": {{"x": "m", "z": "mm"}}}} ({exc})') from None
     if x.ndim != 1 or z.shape != x.shape or x.size < MIN_SAMPLES:
         raise ParameterError(f"--profile: {path}: x and z must be 1-d of one length >= {MIN_SAMPLES}")
     header = [f"x_{units.get('x', 'm')}", f"z_{units.get('z', 'm')}"]
@@ -163,9 +179,24 @@ def _read(path: Path) -> MeasuredProfile:
         raise ParameterError(f"--profile: {name}, line {line_no[i]}: positions must increase, x = "
                              f"{x[i]:g} m follows {x[i - 1]:g} m")
     names = header or [None] * data.shape[1]
-    if names[0] is not None and _column_unit(names[0]) == "mm":
+    x_unit = _column_unit(names[0]) if names[0] is not None else None
+    if x_unit == "mm":
         x = x * 1e-3
         notes.append("positions converted from mm")
+    spacing = float(np.median(np.diff(x)))
+    if x_unit is None and spacing >= MM_LOOKING_SPACING:
+        raise ParameterError(
+            f"--profile: {name}: positions spaced {spacing:g} apart ({x[-1] - x[0]:g} in all) look "
+            f"like millimetres: in metres that is a {(x[-1] - x[0]) / 1e3:g} km track sampled every "
+            f"{spacing:g} m; label the position column with its unit (e.g. header x_mm,z_m or x_m,z_m)")
+    gap = np.diff(x)
+    if gap.max() > MAX_GAP * spacing:
+        i = int(np.argmax(gap)) + 1
+        raise ParameterError(
+            f"--profile: {name}, line {line_no[i]}: x = {x[i] / (1e-3 if x_unit == 'mm' else 1):g} "
+            f"follows {x[i - 1] / (1e-3 if x_unit == 'mm' else 1):g}, a gap of {gap.max():g} m, more "
+            f"than {MAX_GAP} times the spacing ({spacing:g} m): a mistyped position? Cut the file "
+            "at the gap or fill it")
     for k in range(levels.shape[1]):
         col = names[k + 1]
         unit = _column_unit(col) if col else None
