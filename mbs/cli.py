@@ -283,15 +283,54 @@ def _print_param_notes(loaded) -> None:
 
 
 def _check_output(option: str, path: str | None, suffixes: tuple) -> None:
-    """Refuse, before any work, an output file in a missing folder or with a wrong extension."""
+    """Refuse, before any work, an output file in a missing or unwritable folder, a name that is
+    a folder, or a wrong extension."""
     if path is None:
         return
+    import os
     from pathlib import Path
+
+    from .util.fileio import writable_folder
     p = Path(path)
+    if p.is_dir() or path.endswith((os.sep, "/")):
+        raise ParameterError(f"{option}: {path!r} is a folder; give a file name")
     if suffixes and p.suffix.lower() not in suffixes:
         raise ParameterError(f"{option}: {path!r} must end in {' or '.join(suffixes)}")
     if not p.parent.is_dir():
         raise ParameterError(f"{option}: the folder {str(p.parent)!r} does not exist")
+    why = writable_folder(p.parent)
+    if why:
+        raise ParameterError(f"{option}: {path!r} cannot be written: {why}")
+
+
+def _check_outputs(*specs) -> None:
+    """``_check_output`` for each (option, path, suffixes), and one file per name: two options
+    naming one file would leave only the last written."""
+    import os
+    seen = {}
+    for option, path, suffixes in specs:
+        _check_output(option, path, suffixes)
+        if path is None:
+            continue
+        real = os.path.realpath(path)
+        if real in seen:
+            raise ParameterError(f"{option} and {seen[real]} name the same file {path!r}; give "
+                                 "each output its own name")
+        seen[real] = option
+
+
+def _check_folder(option: str, path: str | None) -> None:
+    """An output folder: an existing folder, or one that can be made (it is made now)."""
+    if path is None:
+        return
+    from pathlib import Path
+
+    from .util.fileio import writable_folder
+    if Path(path).exists() and not Path(path).is_dir():
+        raise ParameterError(f"{option}: {path!r} exists and is not a folder; give a folder name")
+    why = writable_folder(path)
+    if why:
+        raise ParameterError(f"{option}: files cannot be written in the folder {path!r}: {why}")
 
 
 def _integer(option: str, name: str, text: str) -> int:
@@ -332,9 +371,10 @@ def _carbody_modes(args) -> int:
 
 
 def _simulate(args) -> int:
-    _check_output("--output", args.output, (".npz", ".csv"))
-    _check_output("--json", args.json, ())
-    _check_output("--plot", args.plot, (".png", ".pdf", ".svg"))
+    _check_outputs(("--output", args.output, (".npz", ".csv")), ("--json", args.json, ()),
+                   ("--plot", args.plot, (".png", ".pdf", ".svg")),
+                   ("--exudyn-solution", args.exudyn_solution, ()))
+    _check_folder("--exudyn-sensors", args.exudyn_sensors)
     if args.engine == "spectral" and (args.wheel_flat or args.rounded_flat or args.rail_dip
                                       or args.dipped_joint):
         raise ParameterError("--wheel-flat, --rounded-flat, --rail-dip, --dipped-joint: local "
@@ -389,7 +429,6 @@ def _simulate(args) -> int:
                                  f"not {args.engine!r}")
     progress = False if args.quiet else None
     if args.exudyn_sensors is not None or args.exudyn_solution is not None:
-        _check_output("--exudyn-solution", args.exudyn_solution, ())
         from .util.blas import single_thread
         from .engines.exudyn import build_system
         with single_thread():
@@ -415,8 +454,7 @@ def _simulate(args) -> int:
 
 
 def _modes(args) -> int:
-    _check_output("--json", args.json, ())
-    _check_output("--plot", args.plot, (".png", ".pdf", ".svg"))
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
     if args.plot_modes < 1:
         raise ParameterError(f"--plot-modes must be at least 1, got {args.plot_modes}")
     from .analysis.modes import modal_table, plot_modes
@@ -535,8 +573,7 @@ def _params_command(args) -> int:
 
 
 def _compare(args) -> int:
-    _check_output("--json", args.json, ())
-    _check_output("--plot", args.plot, (".png", ".pdf", ".svg"))
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
     from .analysis import compare
     c = compare.compare(args.measured, args.run, args.signal, args.band, args.discard)
     print(compare.summary(c))

@@ -675,3 +675,74 @@ def test_a_damaged_npz_profile_is_one_line(tmp_path, how):
         read(f)
     r = run("simulate", "--engine", "newmark", "--duration", "0.1", "--profile", str(f), "--quiet")
     assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("text,fragment", [('{"Km1": 1' + "0" * 400 + "}", "too large"),
+                                           ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+                                           ('{"Km1": 1e6, "Km1": 2e6}', "'Km1' is given twice")])
+def test_odd_parameter_files_are_one_line(tmp_path, text, fragment):
+    f = tmp_path / "p.json"
+    f.write_text(text)
+    r = run("params", "--params", str(f))
+    assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_fifo_in_the_cache_folder_is_skipped_and_replaced(cache, capsys):
+    import signal
+    folder, calls = cache
+    sc = Scenario()
+    rc.track_receptance(sc, 600.0)
+    (f,) = folder.glob("receptance-*.npz")
+    f.unlink()
+    os.mkfifo(f)                                       # reading it would block for ever
+    rc._MEMORY.clear()
+    def blocked(*_):
+        raise TimeoutError("the reader blocked on the FIFO")
+    previous = signal.signal(signal.SIGALRM, blocked)
+    signal.alarm(20)
+    try:
+        rc.track_receptance(sc, 600.0)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert "not a regular file; skipped" in capsys.readouterr().err and f.is_file()
+    assert rc.cache_info()["files"] == 1
+
+
+def test_a_truncated_numba_kernel_index_is_rebuilt(tmp_path):
+    # a tiny kernel cached as numba does it: its index truncated makes numba raise, unless the
+    # index is dropped first (what kernel_cache.configure does)
+    (tmp_path / "kern.py").write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return 2 * x\n")
+    prog = ("import sys, numba; sys.path.insert(0, {d!r}); numba.config.CACHE_DIR = {d!r} + '/nb'\n"
+            "{pre}\nimport kern; print(kern.f(21))\n")
+    drop = "from mbs.util.kernel_cache import drop_unreadable_indexes as d; print(d({d!r} + '/nb'))"
+
+    def py(pre=""):
+        return subprocess.run([sys.executable, "-c", prog.format(d=str(tmp_path), pre=pre.format(d=str(tmp_path)))],
+                              capture_output=True, text=True, timeout=120)
+    assert py().stdout.split() == ["42"]
+    (index,) = (tmp_path / "nb").rglob("*.nbi")
+    index.write_bytes(index.read_bytes()[:10])
+    assert py().returncode != 0                        # numba itself does not recover
+    r = py(drop)
+    assert r.stdout.split() == ["1", "42"] and "unreadable numba kernel index" in r.stderr
+    assert py().stdout.split() == ["42"]               # rebuilt
+
+
+def test_outputs_are_checked_before_the_run_one_file_per_name(tmp_path):
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "file.txt").write_text("")
+    a = str(tmp_path / "a.npz")
+    for args, fragment in ((["--output", a, "--json", a], "name the same file"),
+                           (["--output", a, "--json", str(tmp_path / "dir/../a.npz")], "name the same file"),
+                           (["--output", str(tmp_path / "dir")], "is a folder"),
+                           (["--json", str(tmp_path / "dir") + "/"], "is a folder"),
+                           (["--output", "/proc/a.npz"], "cannot be written"),
+                           (["--engine", "exudyn", "--exudyn-sensors", str(tmp_path / "file.txt")],
+                            "not a folder"),
+                           (["--engine", "exudyn", "--exudyn-solution", str(tmp_path / "dir") + "/"],
+                            "is a folder")):
+        r = run("simulate", "--duration", "0.05", "--track", "rigid", "--quiet", *args)
+        assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+        assert "quantity" not in r.stdout                # refused before the run
+    assert not Path(a).exists()

@@ -63,6 +63,17 @@ def _norm_unit(u: str) -> str:
     return "".join(u.split())
 
 
+def _no_repeated_keys(pairs) -> dict:
+    """A JSON object whose keys are distinct (TOML refuses a repeated key; JSON would keep the
+    last one silently)."""
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"the key {k!r} is given twice")
+        out[k] = v
+    return out
+
+
 def _raw(path: Path) -> dict:
     suffix = path.suffix.lower()
     if suffix not in (".toml", ".json"):
@@ -76,9 +87,12 @@ def _raw(path: Path) -> dict:
             import tomllib
             data = tomllib.loads(text.decode("utf-8"))
         else:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_no_repeated_keys)
     except (ValueError, UnicodeDecodeError) as exc:     # TOMLDecodeError, JSONDecodeError
         raise ParameterError(f"--params: {str(path)!r} is not valid {suffix[1:].upper()}: {exc}") from None
+    except RecursionError:
+        raise ParameterError(f"--params: {str(path)!r} is nested too deeply to be a parameter "
+                             "file") from None
     if not isinstance(data, dict):
         raise ParameterError(f"--params: {str(path)!r} must hold a table of parameter symbols")
     # a run's own JSON record: the whole file, or its "inputs" block
@@ -132,7 +146,11 @@ def read_file(path) -> ParamFile:
                                  f"unit = \"{unit}\" }}")
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise ParameterError(f"{name}: {key} must be a number in {unit}, got {item!r}")
-        value = float(item)
+        try:
+            value = float(item)
+        except OverflowError:            # an integer of hundreds of digits
+            raise ParameterError(f"{name}: {key} = {str(item)[:20]}... is too large for a number "
+                                 f"in {unit}") from None
         try:
             _check(key, value, Parameters.__dataclass_fields__[key].metadata)
         except ParameterError as exc:

@@ -99,6 +99,10 @@ def read_or_none(path, load, what: str = "file"):
     path = Path(path)
     if not path.exists():
         return None
+    if not path.is_file():              # a FIFO would block the reader forever; a folder, a socket
+        warn_once(f"{what} {path} is not a regular file; skipped (rebuilt in its place)",
+                  key=("unreadable", str(path)))
+        return None
     try:
         return load(path)
     except Exception as exc:            # any form of corruption: EOFError, BadZipFile, ...

@@ -102,6 +102,32 @@ def configure() -> str:
     except OSError:
         target = Path(tempfile.gettempdir()) / f"mbs-numba-{os.getuid() if hasattr(os, 'getuid') else 0}" / key
         target.mkdir(parents=True, exist_ok=True)
+    drop_unreadable_indexes(target)
     numba.config.CACHE_DIR = str(target)
     _configured = str(target)
     return _configured
+
+
+def drop_unreadable_indexes(folder: Path) -> int:
+    """Delete the kernel indexes (``*.nbi``) in ``folder`` that numba could not read (truncated,
+    garbled, not a regular file); returns how many. numba raises on such an index instead of
+    compiling again; without it, numba compiles the kernel and writes a new index. One line on
+    stderr names each (``read_or_none``)."""
+    import pickle
+
+    from .fileio import read_or_none
+
+    def load(path):                     # numba's own reading: a version, then (stamp, overloads)
+        with open(path, "rb") as f:
+            pickle.load(f)
+            pickle.loads(f.read())
+        return True
+    n = 0
+    for path in Path(folder).rglob("*.nbi"):
+        if read_or_none(path, load, "numba kernel index") is None:
+            try:
+                path.unlink()
+                n += 1
+            except OSError:
+                pass
+    return n
