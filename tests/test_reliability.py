@@ -460,6 +460,26 @@ def test_coarse_discretisation_warns_naming_outputs_and_what_to_use():
     assert res.warnings and res.to_dict()["outside_validity"] is True
 
 
+def test_slab_track_outside_its_converged_range_warns_and_flags():
+    from mbs.physics.discretisation import discretisation_warnings as dw
+    slab = Scenario(track="slab")
+    for base in ("rigid", "elastic"):
+        assert dw(slab.replace(slab_base=base), "newmark") == []
+        assert dw(slab.replace(slab_base=base), "spectral") == []
+    (w,) = dw(slab.replace(n_modes=10), "newmark")
+    assert "n_modes = 10" in w and "--modes 180" in w and "per fastener bay" in w
+    (w,) = dw(slab.replace(n_sleepers=36, n_modes=180, slab_modes=120), "spectral")
+    assert "n_sleepers = 36" in w and "rigid base" in w and "--sleepers 60" in w
+    assert dw(slab.replace(n_sleepers=52), "newmark") == []
+    (w,) = dw(slab.replace(n_sleepers=52, slab_base="elastic"), "newmark")
+    assert "elastic base (>= 60)" in w
+    (w,) = dw(slab.replace(slab_modes=1), "newmark")
+    assert "slab_modes = 1" in w and "--slab-modes 120" in w
+    res = simulate(slab.replace(slab_modes=1, duration=0.2), engine="newmark", progress=False)
+    assert any("slab_modes = 1" in w for w in res.warnings)
+    assert res.to_dict()["outside_validity"] is True
+
+
 def test_spectral_engine_refuses_local_defects_without_asking_for_a_smaller_dt():
     r = run("simulate", "--engine", "spectral", "--wheel-flat", "1", "0.04", "--quiet")
     assert r.returncode == 2 and "reduce dt" not in r.stderr and "--engine newmark" in r.stderr

@@ -7,6 +7,7 @@ per cent from their converged values, while the others (the motor outputs above 
 from __future__ import annotations
 
 from .scenario import DEFAULT_MODES_PER_SLEEPER, DEFAULT_SLEEPERS, Scenario
+from .slab import DEFAULT_SLAB_MODES_PER_BAY
 
 # measured at 250 km/h, German low, 10 s (docs/reliability.md): the wheel force std of Newmark
 # is 17.2 kN with 37 sleepers, 6.09 kN with 40, 5.82 kN with 44, 5.79 kN with 52 and more;
@@ -16,6 +17,16 @@ CONVERGED_SLEEPERS = 44           # window sleepers: the wheel force within 1 %
 CONVERGED_MODES_PER_SLEEPER = 1   # rail modes per sleeper bay: within 1 %
 CONVERGED_DT = 1e-3               # s, time-domain step: the wheel force and motor pitch within 1 %
 FLAT_STEPS = 10                   # time steps across a wheel flat (docs/excitations.md)
+
+# slab track, measured at 250 and 350 km/h, German low, 10 s (0.5 s discarded), Newmark, against
+# 100 bays with 4 rail and 3 slab modes per bay (docs/reliability.md): on a rigid base the wheel
+# force std is +7 % with 35-36 bays (+3 % at 350 km/h) and within 0.1 % from 37-38 bays; on
+# the elastic base it swings by -2 to +5 % between 44 and 56 bays and stays within 1.4 % from 60;
+# 1 rail mode per bay gives -0.6 to -1.2 %, 1.5 per bay at most -0.6 %, 10 modes -22 to -33 %;
+# 1/3 slab mode per bay -0.4 to -0.8 %, 1/2 per bay at most -0.15 %, 1 slab mode -4 to +33 %
+CONVERGED_SLAB_BAYS = {"rigid": 38, "elastic": 60}
+CONVERGED_SLAB_RAIL_MODES_PER_BAY = 1.5
+CONVERGED_SLAB_MODES_PER_BAY = 0.5
 
 
 def discretisation_warnings(sc: Scenario, engine: str) -> list[str]:
@@ -34,6 +45,8 @@ def discretisation_warnings(sc: Scenario, engine: str) -> list[str]:
                        f"{sc.n_sleepers} sleepers): the wheel-rail forces and sleeper forces are not "
                        f"converged; use the default {DEFAULT_MODES_PER_SLEEPER} per sleeper "
                        f"(--modes {DEFAULT_MODES_PER_SLEEPER * sc.n_sleepers})")
+    if sc.track == "slab":
+        out += _slab_warnings(sc)
     if engine == "spectral":
         return out
     if sc.dt > CONVERGED_DT * (1 + 1e-9):
@@ -48,4 +61,27 @@ def discretisation_warnings(sc: Scenario, engine: str) -> list[str]:
                        f"{n:.1f} time steps (v dt = {step:.3g} m), fewer than the {FLAT_STEPS} "
                        "its impact force needs (the peaks vary between revolutions): use "
                        f"--dt {f.length / (FLAT_STEPS * sc.speed):.2g} or smaller")
+    return out
+
+
+def _slab_warnings(sc: Scenario) -> list[str]:
+    out, N = [], sc.n_sleepers
+    bays = CONVERGED_SLAB_BAYS[sc.slab_base]
+    if N < bays:
+        out.append(f"n_sleepers = {N} fastener bays is below the converged range of the slab track "
+                   f"on a {sc.slab_base} base (>= {bays}): the wheel-rail forces are not converged "
+                   f"(the motor outputs little affected); use --sleepers {DEFAULT_SLEEPERS}")
+    rail = CONVERGED_SLAB_RAIL_MODES_PER_BAY * N
+    if sc.modes < rail:
+        out.append(f"n_modes = {sc.modes} is below {CONVERGED_SLAB_RAIL_MODES_PER_BAY:g} rail modes "
+                   f"per fastener bay ({rail:g} for {N} bays): the wheel-rail forces and the motor "
+                   f"pitch are not converged; use the default {DEFAULT_MODES_PER_SLEEPER} per bay "
+                   f"(--modes {DEFAULT_MODES_PER_SLEEPER * N}, which the fastener-passing force "
+                   "on a smooth track needs, docs/slab.md)")
+    slab = CONVERGED_SLAB_MODES_PER_BAY * N
+    if sc.slab_modes_resolved < slab:
+        out.append(f"slab_modes = {sc.slab_modes_resolved} is below {CONVERGED_SLAB_MODES_PER_BAY:g} "
+                   f"slab modes per fastener bay ({slab:g} for {N} bays): the wheel-rail forces "
+                   f"are not converged; use the default {DEFAULT_SLAB_MODES_PER_BAY} per bay "
+                   f"(--slab-modes {DEFAULT_SLAB_MODES_PER_BAY * N})")
     return out
