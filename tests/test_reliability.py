@@ -766,3 +766,62 @@ def test_outputs_are_checked_before_the_run_one_file_per_name(tmp_path):
         assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
         assert "quantity" not in r.stdout                # refused before the run
     assert not Path(a).exists()
+
+
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory):
+    from mbs import simulate as sim
+    path = tmp_path_factory.mktemp("run") / "run.npz"
+    sim(Scenario(duration=0.2, track="rigid"), engine="newmark", progress=False).save(path)
+    return path
+
+
+def _variant(src, dst, **change):
+    with np.load(src) as d:
+        arrays = {k: d[k] for k in d.files}
+    arrays.update(change)
+    np.savez(dst, **{k: v for k, v in arrays.items() if v is not None})
+    return dst
+
+
+def _damaged_runs(saved_run, tmp_path):
+    n = np.load(saved_run)["t"].size
+    runs = {"empty": tmp_path / "empty.npz", "truncated": tmp_path / "trunc.npz"}
+    runs["empty"].write_bytes(b"")
+    runs["truncated"].write_bytes(saved_run.read_bytes()[: saved_run.stat().st_size // 2])
+    for name, change in (("zero-length", {"t": np.zeros(0), "carbody_z_disp": np.zeros(0),
+                                          "carbody_pitch_disp": np.zeros(0), "motor1_z_acc": np.zeros(0)}),
+                         ("scalar-t", {"t": np.array(0.1)}),
+                         ("t-of-another-length", {"t": np.arange(n + 7) * 5e-4}),
+                         ("nan-signal", {"carbody_z_disp": np.full(n, np.nan), "motor1_z_acc": np.full(n, np.nan)}),
+                         ("too-short", {"t": np.zeros(1), "carbody_z_disp": np.zeros(1),
+                                        "carbody_pitch_disp": np.zeros(1), "motor1_z_acc": np.zeros(1)}),
+                         ("bad-inputs-json", {"inputs_json": np.array("{not json")}),
+                         ("odd-inputs-json", {"inputs_json": np.array('{"inputs": {"params": {"Km1": "x"}}}')})):
+        runs[name] = _variant(saved_run, tmp_path / f"{name}.npz", **change)
+    return runs
+
+
+def test_compare_and_animate_refuse_damaged_runs_in_one_line(saved_run, tmp_path):
+    measured = tmp_path / "measured.csv"
+    t = np.arange(400) * 5e-4
+    measured.write_text("t,motor1_z_acc\n" + "\n".join(f"{a:g},{np.sin(300 * a):g}" for a in t))
+    for name, f in _damaged_runs(saved_run, tmp_path).items():
+        if "inputs-json" not in name:
+            r = run("compare", str(measured), str(f), "--signal", "motor1_z_acc")
+            assert r.returncode == 2 and "Traceback" not in r.stderr, (name, r.stderr)
+            assert len(r.stderr.strip().splitlines()) == 1 and str(f) in r.stderr
+        r = run("animate", str(f), "--out", str(tmp_path / "a.gif"))
+        assert r.returncode == 2 and "Traceback" not in r.stderr, (name, r.stderr)
+        assert "animate" in r.stderr and not (tmp_path / "a.gif").exists()
+
+
+def test_animate_says_when_length_runs_past_the_run_and_animates_what_there_is(saved_run, tmp_path):
+    import time
+    begin = time.perf_counter()
+    r = run("animate", str(saved_run), "--out", str(tmp_path / "a.gif"), "--length", "1000",
+            "--fps", "10", "--slowdown", "1")
+    assert r.returncode == 0 and "runs past the end of the run (0.2 s)" in r.stderr
+    assert time.perf_counter() - begin < 60
+    from PIL import Image
+    assert Image.open(tmp_path / "a.gif").n_frames == 2       # 0.2 s at 10 frames/s

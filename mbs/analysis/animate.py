@@ -10,12 +10,14 @@ outer ones): the file keeps the rail only under the wheels.
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 
 from ..util.errors import ParameterError
 from ..physics.parameters import Parameters
 from ..physics.vehicle import DRAWING_HEIGHTS, body_positions, connectors
+from .runfile import read_run
 
 TARGET_DRAWN_M = 0.25     # the default factor draws the largest displacement this large
 RAIL_FADE_M = 3.0
@@ -28,19 +30,22 @@ def _nice(x: float) -> float:
 
 
 def load(path):
-    """(t, signals dict, Parameters) of a saved run; clear errors for other files."""
-    try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise ParameterError(f"{path}: not a run saved with 'simulate --output FILE.npz' ({exc})") from None
-    need = {"t", "carbody_z_disp", "carbody_pitch_disp"}
-    if not need <= set(data.files):
-        raise ParameterError(f"{path}: missing {sorted(need - set(data.files))}; save the run "
-                             "with 'simulate --output FILE.npz'")
+    """(t, signals dict, Parameters) of a saved run; one clear error for any other file."""
+    t, sig, extra = read_run(path, "animate", min_samples=2)
+    missing = sorted({"carbody_z_disp", "carbody_pitch_disp"} - set(sig))
+    if missing:
+        raise ParameterError(f"animate: {path}: missing {missing}; save the run with 'simulate "
+                             "--output FILE.npz'")
     params = Parameters()
-    if "inputs_json" in data.files:
-        params = Parameters(**json.loads(str(data["inputs_json"]))["inputs"]["params"])
-    return data["t"], {k: data[k] for k in data.files if k not in ("t", "inputs_json", "units")}, params
+    if "inputs_json" in extra:
+        try:
+            params = Parameters(**json.loads(str(extra["inputs_json"]))["inputs"]["params"])
+        except ParameterError as exc:
+            raise ParameterError(f"animate: {path}: its inputs_json holds {exc}") from None
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ParameterError(f"animate: {path}: its inputs_json is not the record of a run "
+                                 f"({type(exc).__name__}: {exc})") from None
+    return t, sig, params
 
 
 def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown: float = 10.0,
@@ -56,8 +61,12 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
         raise ParameterError("fps must be >= 1, slowdown and length > 0")
     if not t[0] <= start < t[-1]:
         raise ParameterError(f"start must lie in [{t[0]:g}, {t[-1]:g}) s, got {start}")
+    if start + length > t[-1] * (1 + 1e-12):
+        print(f"warning: --length {length:g} s from --start {start:g} s runs past the end of the "
+              f"run ({t[-1]:g} s): animating the {t[-1] - start:g} s there are", file=sys.stderr)
+        length = t[-1] - start
     n_frames = max(2, int(round(length * slowdown * fps)))
-    times = np.linspace(start, min(t[-1], start + length), n_frames)
+    times = np.linspace(start, start + length, n_frames)
     idx = np.searchsorted(t, times).clip(0, t.size - 1)
 
     xb = body_positions(p)

@@ -30,11 +30,13 @@ from pathlib import Path
 import numpy as np
 
 from ..util.errors import ParameterError
+from .runfile import read_run
 
 G = 9.81
 DEFAULT_BANDS = ((1.0, 10.0), (10.0, 100.0), (100.0, 400.0))
 NYQUIST_USE = 0.8
 SEGMENT_S = 2.0
+MIN_ROWS = 16              # samples a record needs (a PSD segment, a band)
 
 
 def _read_csv(path: Path, signal: str):
@@ -57,8 +59,8 @@ def _read_csv(path: Path, signal: str):
                 header = toks
                 continue
             raise ParameterError(f"compare: {name}, line {no}: not a number in {s[:60]!r}") from None
-    if len(rows) < 16 or len({len(r) for r in rows}) != 1 or len(rows[0]) < 2:
-        raise ParameterError(f"compare: {name} must hold at least 16 rows of time (s) and value "
+    if len(rows) < MIN_ROWS or len({len(r) for r in rows}) != 1 or len(rows[0]) < 2:
+        raise ParameterError(f"compare: {name} must hold at least {MIN_ROWS} rows of time (s) and value "
                              "columns, all of the same length")
     data = np.array(rows)
     col, label = 1, None
@@ -77,14 +79,8 @@ def read_record(path, signal: str):
     p = Path(path)
     note = ""
     if p.suffix.lower() == ".npz":
-        try:
-            with np.load(p) as d:
-                if signal not in d.files or "t" not in d.files:
-                    have = ", ".join(sorted(set(d.files) - {"t"})[:8])
-                    raise ParameterError(f"compare: {p} has no signal {signal!r} (it has {have}, ...)")
-                t, y = np.asarray(d["t"], float), np.asarray(d[signal], float)
-        except (OSError, ValueError) as exc:
-            raise ParameterError(f"compare: cannot read {str(p)!r}: {exc}") from None
+        t, data, _ = read_run(p, "compare", [signal], MIN_ROWS)
+        y = data[signal]
     else:
         t, y, label = _read_csv(p, signal)
         if label and re.search(r"(^|[_\[\( ])g([_\]\) ]|$)", label.lower()):
