@@ -11,6 +11,7 @@ import time
 from .util.blas import single_thread
 from .util.compile_notice import compile_notice
 from .util.errors import ParameterError
+from .util.memory import available_memory  # noqa: F401  (read by check_memory; tests replace it)
 from .util.progress import PROGRESS_MIN_STEPS
 from .physics.scenario import Scenario, build
 from .analysis.results import Result, make_result  # noqa: F401  (make_result: re-exported)
@@ -65,22 +66,6 @@ def memory_estimate(sc: Scenario) -> int:
     return int((sc.steps + 1) * (60 * n_coords + 400))
 
 
-def available_memory() -> int | None:
-    """Bytes of memory available to a new allocation (Linux MemAvailable), None if unknown."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        import os
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (ValueError, OSError, AttributeError):
-        return None
-
-
 def check_memory(sc: Scenario) -> None:
     """Refuse, before any work, a run whose histories would not fit in the memory available."""
     need, have = memory_estimate(sc), available_memory()
@@ -88,5 +73,5 @@ def check_memory(sc: Scenario) -> None:
         raise ParameterError(
             f"duration {sc.duration:g} s at dt {sc.dt:g} s is {sc.steps} steps, about "
             f"{need / 1e9:.1f} GB of time histories in memory, more than the {have / 1e9:.1f} GB "
-            "available: shorten the duration, raise dt (within the converged range, <= 1 ms) or "
+            "available (free memory, the process's ulimit -v and its cgroup's limit): shorten the duration, raise dt (within the converged range, <= 1 ms) or "
             "split the run into shorter ones")

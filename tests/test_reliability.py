@@ -542,6 +542,39 @@ def test_memory_is_estimated_before_the_run(monkeypatch):
     simulate(Scenario(duration=0.05, track="rigid"), engine="newmark", progress=False)
 
 
+def test_memory_check_honours_cgroup_limits(tmp_path):
+    from mbs.util.memory import cgroup_headroom
+    v2 = tmp_path / "v2"
+    (v2 / "job" / "step").mkdir(parents=True)
+    (v2 / "job" / "memory.max").write_text("3000000000\n")      # the parent's limit applies too
+    (v2 / "job" / "memory.current").write_text("1000000000\n")
+    (v2 / "job" / "step" / "memory.max").write_text("max\n")
+    assert cgroup_headroom("0::/job/step\n", v2) == 2_000_000_000
+    v1 = tmp_path / "v1"
+    (v1 / "memory").mkdir(parents=True)                          # a container: its own at the root
+    (v1 / "memory" / "memory.limit_in_bytes").write_text("1500000000\n")
+    (v1 / "memory" / "memory.usage_in_bytes").write_text("500000000\n")
+    assert cgroup_headroom("4:memory:/elsewhere/abc\n1:cpu:/\n", v1) == 1_000_000_000
+    (v1 / "memory" / "memory.limit_in_bytes").write_text("9223372036854771712\n")   # no limit
+    assert cgroup_headroom("4:memory:/\n", v1) is None
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_memory_check_honours_the_address_space_limit():
+    prog = ("import resource, sys\n"
+            "from mbs import Scenario, ParameterError, simulation\n"
+            "from mbs.util.memory import _status_kib\n"
+            "mapped = _status_kib('VmSize') * 1024\n"
+            "resource.setrlimit(resource.RLIMIT_AS, (mapped + 400 * 2**20, resource.RLIM_INFINITY))\n"
+            "print(simulation.available_memory() <= 400 * 2**20)\n"
+            "try:\n"
+            "    simulation.check_memory(Scenario(duration=100.0, dt=1e-4))\n"
+            "except ParameterError as exc:\n"
+            "    print('refused', 'ulimit -v' in str(exc))\n")
+    r = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=120)
+    assert r.stdout.split() == ["True", "refused", "True"], r.stderr
+
+
 def test_small_cli_inputs_are_named():
     r = run("simulate", "--engine", "newmark", "--duration", "1", "--discard", "0.9999", "--quiet")
     assert r.returncode == 2 and "discard" in r.stderr and "quantity" not in r.stdout
