@@ -93,7 +93,7 @@ from gymnasium import spaces
 from mbs import Parameters, ParameterError, Scenario, SolverError, simulate
 from mbs.util.blas import single_thread
 from mbs.excitation.irregularity import band_rms, default_class
-from mbs.simulation import DEFAULT_ENGINE
+from mbs.simulation import DEFAULT_ENGINE, ENGINES
 
 from .objective import DEFAULT_PENALTY, Objective, available_keys
 
@@ -125,6 +125,10 @@ class DesignConditions:
     carbody: str = "rigid"
     carbody_modes: int = 2
     wheel_polygons: tuple = ()          # ((wheelset, order, amplitude m[, phase]), ...)
+
+    def __post_init__(self):            # the Scenario checks the rest (``scenario``)
+        if self.engine not in ENGINES:
+            raise ParameterError(f"engine must be one of {ENGINES}, got {self.engine!r}")
 
     def scenario(self, design: dict, seed: int) -> Scenario:
         p = Parameters().replace(**dict(self.params)).replace(**design)
@@ -334,6 +338,8 @@ class MotorSuspensionEnv(gym.Env):
         unknown = [a for a in self.actions if a not in Parameters.symbols()]
         if not self.actions or unknown:
             raise ParameterError(f"actions must be parameter symbols, got {list(actions)!r}")
+        if len(set(self.actions)) != len(self.actions):
+            raise ParameterError(f"actions must name each parameter once, got {list(self.actions)!r}")
         merged = {**DEFAULT_BOUNDS, **(bounds or {})}
         missing = [a for a in self.actions if a not in merged]
         if missing:
@@ -395,9 +401,13 @@ class MotorSuspensionEnv(gym.Env):
     # --- mapping ---------------------------------------------------------------------------
     def design_of(self, action) -> tuple[dict, bool]:
         """Physical parameters for an action (log-uniform map) and whether it was clipped."""
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (len(self.actions),):
-            raise ValueError(f"action must have shape ({len(self.actions)},), got {a.shape}")
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "biuf":        # complex (its imaginary part would be dropped), text
+            raise ValueError(f"action must be real numbers, got dtype {raw.dtype}")
+        # a vector, as a row or column if need be; a (2, 2) array is no action of 4 parameters
+        if raw.size != len(self.actions) or sum(d != 1 for d in raw.shape) > 1:
+            raise ValueError(f"action must have shape ({len(self.actions)},), got {raw.shape}")
+        a = raw.astype(float).reshape(-1)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action contains NaN or inf: {a.tolist()}")
         clipped = bool(np.any(a < -1.0) or np.any(a > 1.0))
@@ -437,12 +447,12 @@ class MotorSuspensionEnv(gym.Env):
     def step(self, action):
         if self._irregularity_seed is None:
             raise RuntimeError("call reset() before step()")
+        design, clipped = self.design_of(action)      # a refused action leaves the episode open
         if self._episode_over:
             gym.logger.warn("step() called after the episode ended (terminated or truncated); "
                             "call reset() first. Evaluating the action on the same conditions "
                             "and irregularity realisation.")
         self._episode_over = True
-        design, clipped = self.design_of(action)
         info = {"design": design, "clipped": clipped, "irregularity_seed": self._irregularity_seed,
                 "speed_kmh": self._episode.speed_kmh}
         try:

@@ -374,7 +374,7 @@ def _run_dask(todo, finished, address, workers):
         try:
             client = Client(address, timeout="10s")
         except Exception as exc:             # OSError, TimeoutError, ValueError (a bad address)
-            raise SystemExit(f"error: could not reach the Dask scheduler at {address!r}: {exc}") from None
+            raise StoreError(f"could not reach the Dask scheduler at {address!r}: {exc}") from None
     import logging
     quiet = logging.getLogger("distributed.client")   # its reconnect tracebacks; we say it in a line
     level = quiet.level
@@ -424,6 +424,8 @@ def one_at_a_time(base: dict, param: str, values) -> list[dict]:
     return [{**base, "params": {**base.get("params", {}), param: float(v)}} for v in values]
 
 
+MAX_CASES = 100_000        # a grid beyond this is a mistake (days of runs, a store of GBs)
+
 # scenario fields a sweep axis may name, with the type their values take
 SCENARIO_AXES = {"speed_kmh": float, "duration": float, "dt": float, "seed": int,
                  "irregularity_scale": float, "rotor_speed": float, "discard": float,
@@ -435,6 +437,7 @@ def grid(base: dict, axes) -> list[dict]:
     slowest; a name is a parameter symbol (into ``params``) or a field of SCENARIO_AXES. One
     axis of parameter symbol gives the cases ``one_at_a_time`` gives."""
     import itertools
+    import math
 
     from mbs import ParameterError, Parameters
     names = [n for n, _ in axes]
@@ -444,6 +447,15 @@ def grid(base: dict, axes) -> list[dict]:
                                  f"nor a scenario field ({', '.join(SCENARIO_AXES)})")
     if len(set(names)) != len(names):
         raise ParameterError(f"--param: each name once, got {names}")
+    n = math.prod(len(values) for _, values in axes)
+    if n > MAX_CASES:
+        raise ParameterError(f"--values: the grid has {n:,} cases ({' x '.join(str(len(v)) for _, v in axes)}), "
+                             f"more than {MAX_CASES:,}; sweep fewer values or split the grid")
+    for name, values in axes:
+        if SCENARIO_AXES.get(name) is int:
+            odd = [v for v in values if not float(v).is_integer()]
+            if odd:
+                raise ParameterError(f"--param {name}: the values must be integers, got {odd[0]!r}")
     cases = []
     for combo in itertools.product(*(values for _, values in axes)):
         case = {**base, "params": dict(base.get("params", {}))}
@@ -460,14 +472,17 @@ def grid(base: dict, axes) -> list[dict]:
 
 def check_cases(cases: list[dict]) -> None:
     """Refuse, before any work, cases that cannot run (unknown symbol or engine, bad values)."""
+    from mbs import ParameterError
     from mbs.simulation import ENGINES
     for c in cases:
         if c.get("engine", "newmark") not in ENGINES:
-            raise SystemExit(f"error: engine must be one of {ENGINES}, got {c.get('engine')!r}")
+            raise ParameterError(f"engine must be one of {ENGINES}, got {c.get('engine')!r}")
         try:
             scenario_of(c)
-        except Exception as exc:                  # ParameterError: one clear line
-            raise SystemExit(f"error: {exc}") from None
+        except ParameterError:
+            raise
+        except Exception as exc:                  # a value of the wrong type: one clear line too
+            raise ParameterError(f"{type(exc).__name__}: {exc}") from None
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -527,6 +542,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def base_case(args) -> dict:
     """The case every grid point starts from: the given scenario options only."""
+    from mbs import ParameterError
     from mbs.physics.parameters import parse_assignments
     base = {"speed_kmh": args.speed, "duration": args.duration, "seed": args.seed, "engine": args.engine}
     for name in ("dt", "track", "irregularity", "irregularity_scale", "motor", "tread", "carbody",
@@ -536,12 +552,12 @@ def base_case(args) -> dict:
     if args.wavelengths is not None:
         base["wavelengths"] = list(args.wavelengths)
     if args.carbody_modes is not None and args.carbody != "flexible":
-        raise SystemExit("error: --carbody-modes applies to --carbody flexible only")
+        raise ParameterError("--carbody-modes applies to --carbody flexible only")
     if args.set:
         try:
             base["params"] = {k: float(v) for k, v in parse_assignments(args.set).items()}
         except ValueError as exc:               # ParameterError, or a value that is no number
-            raise SystemExit(f"error: --set: {exc}") from None
+            raise ParameterError(f"--set: {exc}") from None
     return base
 
 
@@ -551,16 +567,12 @@ def main(argv=None) -> int:
     if len(args.param) != len(args.values):
         ap.error(f"give one --values list after each --param ({len(args.param)} --param, "
                  f"{len(args.values)} --values)")
-    axes = list(zip(args.param, args.values))
-    base = base_case(args)
+    from mbs import ParameterError
     try:
-        cases = grid(base, axes)
-    except ValueError as exc:                    # ParameterError: one clear line
-        raise SystemExit(f"error: {exc}") from None
-    check_cases(cases)
-    try:
+        cases = grid(base_case(args), list(zip(args.param, args.values)))
+        check_cases(cases)
         recs = run_sweep(cases, args.store, args.workers, args.dask)
-    except StoreError as exc:
+    except (ParameterError, StoreError) as exc:  # bad values exit 2, as `mbs simulate`'s do
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -214,3 +214,19 @@ def test_step_after_terminated_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env.step(np.zeros(4, dtype=np.float32))
+
+
+def test_bogus_engines_and_malformed_actions_are_refused():
+    from mbs import ParameterError
+    with pytest.raises(ParameterError, match="engine must be one of"):
+        MotorSuspensionEnv(engine="bogus")
+    with pytest.raises(ParameterError, match="each parameter once"):
+        MotorSuspensionEnv(engine="spectral", actions=("Km1", "Km1"))
+    env = MotorSuspensionEnv(engine="spectral")
+    env.reset(seed=0)
+    for action, fragment in ((np.full(4, 0.5 + 0.5j), "real numbers"),
+                             (np.zeros((2, 2)), r"shape \(4,\)"),
+                             (np.array(["0"] * 4), "real numbers")):
+        with pytest.raises(ValueError, match=fragment):
+            env.step(action)
+    assert env.design_of(np.zeros((1, 4)))[0] == env.design_of(np.zeros(4))[0]   # a row is fine

@@ -113,3 +113,28 @@ def test_grid_cli_runs_and_refuses_unpaired_values(tmp_path):
         r = subprocess.run([sys.executable, "-m", "studies.sweep", *argv, "--store",
                             str(tmp_path / "bad.jsonl")], cwd=ROOT, capture_output=True, text=True)
         assert r.returncode != 0 and fragment in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bad_sweep_values_exit_2_and_big_grids_or_fractional_integers_are_refused(tmp_path):
+    import pytest
+    from mbs import ParameterError
+    from studies.sweep import grid
+    base = {"speed_kmh": 250.0, "duration": 0.1, "seed": 0, "engine": "newmark"}
+    for axes, fragment in (([("seed", [0, 1.7])], "seed: the values must be integers, got 1.7"),
+                           ([("n_sleepers", [60.9])], "n_sleepers: the values must be integers"),
+                           ([("Km1", list(range(200))), ("Km2", list(range(200))),
+                             ("Cm1", list(range(200)))], "8,000,000 cases")):
+        with pytest.raises(ParameterError, match=fragment):
+            grid(base, axes)
+    assert [c["seed"] for c in grid(base, [("seed", [0.0, 2.0])])] == [0, 2]
+    for argv, fragment in ((["--param", "seed", "--values", "1.7"], "integers"),
+                           (["--param", "Km1", "--values", "nan"], "finite"),
+                           (["--param", "Foo", "--values", "1"], "Foo"),
+                           (["--param", "Km1", "--values", "1e6", "--set", "Km2=abc"], "--set"),
+                           (["--param", "Km1", "--values", "1e6", "--carbody-modes", "3"], "flexible"),
+                           (["--param", "Km1", "--values", "1e6", "--dask", "tcp://127.0.0.1:1"],
+                            "Dask scheduler")):
+        r = subprocess.run([sys.executable, "-m", "studies.sweep", *argv, "--store",
+                            str(tmp_path / "s.jsonl"), "--duration", "0.1"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, (argv, r.stderr)
