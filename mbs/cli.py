@@ -458,7 +458,12 @@ def _modes(args) -> int:
     if args.plot_modes < 1:
         raise ParameterError(f"--plot-modes must be at least 1, got {args.plot_modes}")
     from .analysis.modes import modal_table, plot_modes
-    table = modal_table(_params(args), args.motor, args.tread, _carbody_modes(args))
+    params, modes = _params(args), _carbody_modes(args)
+    # the checks of a run on the same vehicle and track (a zero stiffness that leaves a body or
+    # a track layer unsupported, values out of range), so that modes refuses what simulate does
+    Scenario(params=params, motor=args.motor, tread=args.tread, carbody=args.carbody,
+             carbody_modes=modes or 2, track=args.track, slab_base=args.slab_base)
+    table = modal_table(params, args.motor, args.tread, modes)
     print("undamped eigenfrequencies [Hz]: " + ", ".join(f"{f:.3f}" for f in table["undamped_frequencies_hz"]))
     print(f"{'#':>3} {'f_n [Hz]':>10} {'f_d [Hz]':>10} {'zeta':>8} {'fore-aft':>14}  label")
     for i, m in enumerate(table["modes"], 1):
@@ -468,9 +473,7 @@ def _modes(args) -> int:
         print(f"overdamped: decay rate {m['decay_rate_per_s']:.2f} 1/s  {m['label']}")
     if args.track != "rigid":
         from .analysis.modes import on_track_modes
-        on = on_track_modes(_params(args), args.motor, args.tread,
-                            _carbody_modes(args), args.track,
-                            args.slab_base)
+        on = on_track_modes(params, args.motor, args.tread, modes, args.track, args.slab_base)
         table["on_track"] = {"track": args.track, "modes": on}
         print(f"\nstanding on the {args.track} track (modes with >= 30 % of their kinetic energy in "
               "the vehicle):")

@@ -858,3 +858,24 @@ def test_animate_says_when_length_runs_past_the_run_and_animates_what_there_is(s
     assert time.perf_counter() - begin < 60
     from PIL import Image
     assert Image.open(tmp_path / "a.gif").n_frames == 2       # 0.2 s at 10 frames/s
+
+
+@pytest.mark.parametrize("args,fragment", [(["--set", "Mm=1e-80"], "eigen analysis is inaccurate"),
+                                           (["--set", "Km1=1e300"], "static stiffness is singular"),
+                                           (["--set", "Km1=0", "--set", "Km2=0"], "zero: Km1, Km2"),
+                                           (["--track", "ballasted", "--set", "Kp=0"], "Kp = 0"),
+                                           (["--track", "slab", "--set", "Kca=0"], "Kca = 0")])
+def test_modes_refuses_what_simulate_refuses(args, fragment):
+    r = run("modes", *args)
+    assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert "eigenfrequencies" not in r.stdout and "RuntimeWarning" not in r.stderr
+
+
+def test_the_eigen_check_passes_every_preset_and_car_body():
+    from mbs.analysis import modes
+    from mbs.physics.paramfiles import load, preset_names
+    for name in preset_names():
+        p = load(name, (), {}, warn=False).params
+        for motor in ("elastic", "lumped", "isolated"):
+            for bending in (0, 6):
+                assert modes.modal_table(p, motor, "worn", bending)["modes"]

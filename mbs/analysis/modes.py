@@ -23,6 +23,8 @@ import scipy.linalg
 
 from ..physics import contact
 from ..physics.parameters import Parameters
+from ..physics.scenario import describe_design, well_supported
+from ..util.errors import ParameterError
 from .results import coordinate_signal_name
 from ..physics.vehicle import build_vehicle, symmetry_basis
 
@@ -69,13 +71,40 @@ def _subspaces(veh):
 
 
 def _system(params: Parameters | None, motor: str, tread: str, carbody_modes: int = 0):
+    """The vehicle and its static stiffness on the contact springs; refuses (ParameterError) a
+    design that leaves a body unsupported or spans too many orders of magnitude to be solved."""
     p = params or Parameters()
     veh = build_vehicle(p, motor, carbody_modes)
     K = veh.K.copy()
     if veh.has_wheels:
         kH = contact.linearised_stiffness(p.static_wheel_load, contact.contact_constant(p.R, tread))
         K += kH * veh.wheel.T @ veh.wheel
+    if not well_supported(K):
+        raise ParameterError(f"{describe_design(p)}: the static stiffness is singular (a zero stiffness "
+                             "leaves a body unsupported) or its values span too many orders of "
+                             "magnitude for an eigen analysis")
     return veh, K
+
+
+EIGEN_RESIDUAL = 1e-6       # relative residual of an eigenpair accepted (module docstring)
+
+
+def _check_eigenpairs(lam, vec, M, C, K, p: Parameters) -> None:
+    """Refuse eigenpairs that do not solve (lam^2 M + lam C + K) phi = 0 to EIGEN_RESIDUAL
+    relative: a design whose masses or stiffnesses are many orders of magnitude apart (Mm = 1e-80
+    gives 'modes' of 1e42 Hz) has no modes that mean anything in double precision."""
+    m = M.shape[0]
+    with np.errstate(all="ignore"):
+        phi = vec[:m]
+        r = (lam ** 2 * (M @ phi) + lam * (C @ phi) + K @ phi)
+        scale = ((np.abs(lam) ** 2 * np.linalg.norm(M, 2) + np.abs(lam) * np.linalg.norm(C, 2)
+                  + np.linalg.norm(K, 2)) * np.linalg.norm(phi, axis=0))
+        err = np.linalg.norm(r, axis=0) / scale
+    if not np.all(err <= EIGEN_RESIDUAL):
+        worst = float(np.nanmax(np.where(np.isfinite(err), err, np.inf)))
+        raise ParameterError(f"{describe_design(p)}: the eigen analysis is inaccurate (relative residual "
+                             f"{worst:.1e}, above {EIGEN_RESIDUAL:g}): values this extreme are "
+                             "outside what it resolves")
 
 
 def eigen_analysis(params: Parameters | None = None, motor: str = "elastic", tread: str = "worn",
@@ -97,6 +126,7 @@ def eigen_analysis(params: Parameters | None = None, motor: str = "elastic", tre
         Minv = np.linalg.inv(M)
         A = np.block([[np.zeros((m, m)), np.eye(m)], [-Minv @ Kr, -Minv @ C]])
         lam, vec = scipy.linalg.eig(A)
+        _check_eigenpairs(lam, vec, M, C, Kr, params or Parameters())
         for k in np.argsort(np.abs(lam)):
             l = lam[k]
             if l.imag < -1e-9 * abs(l):

@@ -443,9 +443,32 @@ def static_equilibrium(model: CoupledModel, zv: np.ndarray, tol: float = 1e-9, m
                          f"apart make the system too ill-conditioned){_zero_note(model.scenario.params)}")
 
 
+SUPPORT_RCOND = 1e-12       # smallest singular value / largest of a static stiffness accepted
+
+
+def well_supported(K: np.ndarray) -> np.ndarray:
+    """Whether each static stiffness in ``K`` (n, n) or (designs, n, n) holds every body: finite,
+    and its smallest singular value above SUPPORT_RCOND times its largest (a zero stiffness
+    makes it singular; values many orders of magnitude apart make it numerically so)."""
+    K = np.asarray(K, dtype=float)
+    finite = np.all(np.isfinite(K), axis=(-2, -1))
+    with np.errstate(all="ignore"):
+        sv = np.linalg.svd(np.where(finite[..., None, None], K, 0.0), compute_uv=False)
+    return finite & (sv[..., -1] > SUPPORT_RCOND * sv[..., 0])
+
+
 def zero_stiffnesses(p: Parameters) -> list[str]:
     """The stiffness symbols set to zero."""
     return [f.name for f in fields(p) if f.metadata.get("kind") == "stiffness" and getattr(p, f.name) == 0]
+
+
+def describe_design(p: Parameters) -> str:
+    """The design's values that differ from Table 1, and its zero stiffnesses (for messages)."""
+    table1 = Parameters()
+    changed = ", ".join(f"{f}={getattr(p, f):g}" for f in p.symbols() if getattr(p, f) != getattr(table1, f))
+    zero = zero_stiffnesses(p)
+    return (f"the design {changed}" if changed else "the Table 1 design") + (
+        f" (zero: {', '.join(zero)})" if zero else "")
 
 
 def _zero_note(p: Parameters) -> str:

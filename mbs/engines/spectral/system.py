@@ -63,31 +63,17 @@ class DesignError(ParameterError):
         self.designs = np.asarray(designs, dtype=int)
 
 
-SUPPORT_RCOND = 1e-12       # smallest singular value / largest of the static stiffness accepted
-
-
 def _describe(row, symbols, p) -> str:
     """The design's values that differ from Table 1, and its zero stiffnesses."""
-    from ...physics.scenario import zero_stiffnesses
-    from ...physics.parameters import Parameters
-    q = p.replace(**dict(zip(symbols, (float(v) for v in row))))
-    table1 = Parameters()
-    changed = ", ".join(f"{f}={getattr(q, f):g}" for f in q.symbols() if getattr(q, f) != getattr(table1, f))
-    zero = zero_stiffnesses(q)
-    return (f"the design {changed}" if changed else "the Table 1 design") + (
-        f" (zero: {', '.join(zero)})" if zero else "")
+    from ...physics.scenario import describe_design
+    return describe_design(p.replace(**dict(zip(symbols, (float(v) for v in row)))))
 
 
 def _check_designs(Kp: np.ndarray, values: np.ndarray, symbols: tuple, p) -> None:
     """Refuse designs whose static stiffness (vehicle on the contact springs) is singular: a
     zero stiffness leaves a body unsupported, the linear model's numbers would mean nothing."""
-    with np.errstate(all="ignore"):
-        sv = np.linalg.svd(Kp, compute_uv=False) if np.all(np.isfinite(Kp)) else None
-    if sv is None:
-        ok = np.all(np.isfinite(Kp), axis=(1, 2))
-    else:
-        ok = sv[:, -1] > SUPPORT_RCOND * sv[:, 0]
-    bad = np.flatnonzero(~ok)
+    from ...physics.scenario import well_supported
+    bad = np.flatnonzero(~well_supported(Kp))
     if bad.size:
         raise DesignError(f"{_describe(values[bad[0]], symbols, p)}: the static stiffness is "
                           "singular (a zero stiffness leaves a body unsupported) or its values span "
