@@ -231,6 +231,19 @@ def test_unwritable_stores_are_refused_before_any_work(tmp_path, monkeypatch):
             sweep.run_sweep([QUICK], store, workers=1, progress=False)
 
 
+def test_a_store_in_a_folder_that_cannot_be_written_is_refused_up_front(tmp_path, monkeypatch):
+    # the store itself is writable, its folder not (as for a non-root user in a read-only folder):
+    # prune_store's atomic rewrite would fail there after all the work
+    from mbs.util import fileio
+    store = tmp_path / "s.jsonl"
+    store.write_bytes(b"")
+    monkeypatch.setattr(fileio, "writable_folder",
+                        lambda folder: "PermissionError: denied" if Path(folder) == tmp_path else None)
+    monkeypatch.setattr(sweep, "run_case", lambda c: pytest.fail("a case ran"))
+    with pytest.raises(sweep.StoreError, match="its folder is not writable"):
+        sweep.run_sweep([QUICK], store, workers=1, progress=False)
+
+
 def test_a_second_sweep_on_the_same_store_is_refused(tmp_path):
     store = tmp_path / "busy.jsonl"
     held = sweep._lock_store(store)
