@@ -848,18 +848,20 @@ def _damaged_runs(saved_run, tmp_path):
     return runs
 
 
-def test_compare_and_animate_refuse_damaged_runs_in_one_line(saved_run, tmp_path):
+def test_compare_and_animate_refuse_damaged_runs_in_one_line(saved_run, tmp_path, capsys):
+    from mbs.cli import main                      # in-process: an exception would fail the test
     measured = tmp_path / "measured.csv"
     t = np.arange(400) * 5e-4
     measured.write_text("t,motor1_z_acc\n" + "\n".join(f"{a:g},{np.sin(300 * a):g}" for a in t))
     for name, f in _damaged_runs(saved_run, tmp_path).items():
         if "inputs-json" not in name:
-            r = run("compare", str(measured), str(f), "--signal", "motor1_z_acc")
-            assert r.returncode == 2 and "Traceback" not in r.stderr, (name, r.stderr)
-            assert len(r.stderr.strip().splitlines()) == 1 and str(f) in r.stderr
-        r = run("animate", str(f), "--out", str(tmp_path / "a.gif"))
-        assert r.returncode == 2 and "Traceback" not in r.stderr, (name, r.stderr)
-        assert "animate" in r.stderr and not (tmp_path / "a.gif").exists()
+            assert main(["compare", str(measured), str(f), "--signal", "motor1_z_acc"]) == 2, name
+            err = capsys.readouterr().err
+            assert len(err.strip().splitlines()) == 1 and str(f) in err, (name, err)
+        assert main(["animate", str(f), "--out", str(tmp_path / "a.gif")]) == 2, name
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "animate" in err, (name, err)
+        assert not (tmp_path / "a.gif").exists()
 
 
 def test_animate_says_when_length_runs_past_the_run_and_animates_what_there_is(saved_run, tmp_path):

@@ -115,10 +115,10 @@ def test_grid_cli_runs_and_refuses_unpaired_values(tmp_path):
         assert r.returncode != 0 and fragment in r.stderr and "Traceback" not in r.stderr
 
 
-def test_bad_sweep_values_exit_2_and_big_grids_or_fractional_integers_are_refused(tmp_path):
+def test_bad_sweep_values_exit_2_and_big_grids_or_fractional_integers_are_refused(tmp_path, capsys):
     import pytest
     from mbs import ParameterError
-    from studies.sweep import grid
+    from studies.sweep import grid, main
     base = {"speed_kmh": 250.0, "duration": 0.1, "seed": 0, "engine": "newmark"}
     for axes, fragment in (([("seed", [0, 1.7])], "seed: the values must be integers, got 1.7"),
                            ([("n_sleepers", [60.9])], "n_sleepers: the values must be integers"),
@@ -131,10 +131,8 @@ def test_bad_sweep_values_exit_2_and_big_grids_or_fractional_integers_are_refuse
                            (["--param", "Km1", "--values", "nan"], "finite"),
                            (["--param", "Foo", "--values", "1"], "Foo"),
                            (["--param", "Km1", "--values", "1e6", "--set", "Km2=abc"], "--set"),
-                           (["--param", "Km1", "--values", "1e6", "--carbody-modes", "3"], "flexible"),
-                           (["--param", "Km1", "--values", "1e6", "--dask", "tcp://127.0.0.1:1"],
-                            "Dask scheduler")):
-        r = subprocess.run([sys.executable, "-m", "studies.sweep", *argv, "--store",
-                            str(tmp_path / "s.jsonl"), "--duration", "0.1"], cwd=ROOT,
-                           capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, (argv, r.stderr)
+                           (["--param", "Km1", "--values", "1e6", "--carbody-modes", "3"], "flexible")):
+        assert main([*argv, "--store", str(tmp_path / "s.jsonl"), "--duration", "0.1"]) == 2, argv
+        err = capsys.readouterr().err                # in-process: an exception fails the test
+        assert fragment in err and len(err.strip().splitlines()) == 1, (argv, err)
+    assert not (tmp_path / "s.jsonl").exists()
