@@ -775,23 +775,25 @@ def test_a_fifo_in_the_cache_folder_is_skipped_and_replaced(cache, capsys):
     assert rc.cache_info()["files"] == 1
 
 
-def test_a_truncated_numba_kernel_index_is_rebuilt(tmp_path):
-    # a tiny kernel cached as numba does it: its index truncated makes numba raise, unless the
-    # index is dropped first (what kernel_cache.configure does)
+@pytest.mark.parametrize("part", ["nbi", "nbc"])
+def test_a_truncated_numba_kernel_is_rebuilt(tmp_path, part):
+    # a tiny kernel cached as numba does it: its index or data file truncated makes numba raise,
+    # unless the file is dropped first (what kernel_cache.configure does)
     (tmp_path / "kern.py").write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return 2 * x\n")
     prog = ("import sys, numba; sys.path.insert(0, {d!r}); numba.config.CACHE_DIR = {d!r} + '/nb'\n"
             "{pre}\nimport kern; print(kern.f(21))\n")
-    drop = "from mbs.util.kernel_cache import drop_unreadable_indexes as d; print(d({d!r} + '/nb'))"
+    drop = "from mbs.util.kernel_cache import drop_unreadable_kernels as d; print(d({d!r} + '/nb'))"
 
     def py(pre=""):
         return subprocess.run([sys.executable, "-c", prog.format(d=str(tmp_path), pre=pre.format(d=str(tmp_path)))],
                               capture_output=True, text=True, timeout=120)
     assert py().stdout.split() == ["42"]
-    (index,) = (tmp_path / "nb").rglob("*.nbi")
-    index.write_bytes(index.read_bytes()[:10])
+    assert py(drop).stdout.split() == ["0", "42"]      # intact files are kept
+    (damaged,) = (tmp_path / "nb").rglob(f"*.{part}")
+    damaged.write_bytes(damaged.read_bytes()[:-7])
     assert py().returncode != 0                        # numba itself does not recover
     r = py(drop)
-    assert r.stdout.split() == ["1", "42"] and "unreadable numba kernel index" in r.stderr
+    assert r.stdout.split() == ["1", "42"] and "unreadable numba kernel" in r.stderr
     assert py().stdout.split() == ["42"]               # rebuilt
 
 

@@ -102,32 +102,48 @@ def configure() -> str:
     except OSError:
         target = Path(tempfile.gettempdir()) / f"mbs-numba-{os.getuid() if hasattr(os, 'getuid') else 0}" / key
         target.mkdir(parents=True, exist_ok=True)
-    drop_unreadable_indexes(target)
+    drop_unreadable_kernels(target)
     numba.config.CACHE_DIR = str(target)
     _configured = str(target)
     return _configured
 
 
-def drop_unreadable_indexes(folder: Path) -> int:
-    """Delete the kernel indexes (``*.nbi``) in ``folder`` that numba could not read (truncated,
-    garbled, not a regular file); returns how many. numba raises on such an index instead of
-    compiling again; without it, numba compiles the kernel and writes a new index. One line on
-    stderr names each (``read_or_none``)."""
+def drop_unreadable_kernels(folder: Path) -> int:
+    """Delete the cached kernels in ``folder`` that numba could not read; returns how many files.
+
+    numba raises on a kernel index (``*.nbi``) or data file (``*.nbc``) it cannot unpickle
+    (truncated, garbled) instead of compiling again, and blocks on one that is a FIFO. An index
+    is read as numba reads it (a version, then the pickled (stamp, overloads)); a data file's
+    pickle stream is walked without building its objects (``pickletools.genops``, ~0.5 ms per
+    file) and must end in its STOP opcode at the file's end. Without the file, numba compiles
+    the kernel and writes it again. One line on stderr names each (``read_or_none``)."""
+    import io
     import pickle
+    import pickletools
 
     from .fileio import read_or_none
 
-    def load(path):                     # numba's own reading: a version, then (stamp, overloads)
+    def index(path):
         with open(path, "rb") as f:
             pickle.load(f)
             pickle.loads(f.read())
         return True
+
+    def data(path):
+        raw = path.read_bytes()
+        end = None
+        for op, _, pos in pickletools.genops(io.BytesIO(raw)):
+            end = (op.name, pos)
+        if end != ("STOP", len(raw) - 1):
+            raise ValueError(f"the pickle stream ends at {end}, the file at byte {len(raw)}")
+        return True
     n = 0
-    for path in Path(folder).rglob("*.nbi"):
-        if read_or_none(path, load, "numba kernel index") is None:
-            try:
-                path.unlink()
-                n += 1
-            except OSError:
-                pass
+    for pattern, load, what in (("*.nbi", index, "numba kernel index"), ("*.nbc", data, "numba kernel")):
+        for path in Path(folder).rglob(pattern):
+            if read_or_none(path, load, what) is None:
+                try:
+                    path.unlink()
+                    n += 1
+                except OSError:
+                    pass
     return n
