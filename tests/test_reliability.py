@@ -719,6 +719,12 @@ def test_profile_positions_in_millimetres_or_a_mistyped_position_are_refused(tmp
     x[-1] = 1e9                                    # one typo would resample to 4e9 samples
     with pytest.raises(ParameterError, match=r"line 1601: x = 1e\+09 follows 399.5.*mistyped"):
         read(_profile_csv(tmp_path / "typo.csv", x))
+    # the file of `mbs irregularity` states its unit in a comment line: a 2 m spacing is metres
+    f = tmp_path / "irr.csv"
+    from mbs.cli import main
+    assert main(["irregularity", "--wavelengths", "8", "200", "--dx", "2", "--length", "2000",
+                 "--output", str(f)]) == 0
+    assert f.read_text().splitlines()[1] == "x,z" and read(f).dx == 2.0
 
 
 @pytest.mark.parametrize("how", ["empty", "truncated", "units-not-json", "units-not-dict",

@@ -4,7 +4,7 @@ File: CSV (comma, semicolon, tab or blank separated; ``#`` comment lines skipped
 header line, then a position column and one level column, or two level columns (left and right
 rail), which are averaged (the model is one rail's half of a symmetric vehicle; the summary says
 so). The file ``mbs irregularity`` writes (header ``x_m,z_m``, or ``#`` comment lines stating the
-units and a header ``x,z``) is such a file; so is an .npz with arrays ``x`` and ``z`` (m, or as a
+units, e.g. ``x: track position [m]``, and a header ``x,z``) is such a file; so is an .npz with arrays ``x`` and ``z`` (m, or as a
 JSON ``units`` entry says). (Row numbers in messages are sample numbers for an .npz.)
 
 Units and sign: positions in m; levels in m unless the header labels the column in mm
@@ -117,6 +117,12 @@ def _parse(path: Path):
         lines_no.append(no)
     if len(rows) < MIN_SAMPLES:
         raise ParameterError(f"--profile: {name} has {len(rows)} data rows; at least {MIN_SAMPLES} needed")
+    if header and _column_unit(header[0]) is None:
+        # a unit stated in a comment line, as `mbs irregularity` writes it: "# ...; x: ... [m], ..."
+        comments = "\n".join(l for l in text.splitlines() if l.strip().startswith("#"))
+        stated = re.search(rf"\b{re.escape(header[0])}: [^,;\[\]]*\[(mm|m)\]", comments)
+        if stated:
+            header[0] = f"{header[0]} [{stated.group(1)}]"
     ncol = {len(r) for r in rows}
     if len(ncol) != 1:
         no = lines_no[next(i for i, r in enumerate(rows) if len(r) != len(rows[0]))]
