@@ -178,8 +178,10 @@ def _end_torn_line(store) -> None:
     """A kill during a write can leave a partial last line; end it so new records start clean.
     ``store`` is the locked store (``_lock_store``)."""
     size = os.fstat(store.fileno()).st_size
-    if size and os.pread(store.fileno(), 1, size - 1) != b"\n":
-        _write(store, b"\n")
+    if size:
+        store.seek(size - 1)                    # opened for appending: writes still go to the end
+        if store.read(1) != b"\n":
+            _write(store, b"\n")
 
 
 def _append(store, rec) -> None:

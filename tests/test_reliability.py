@@ -314,6 +314,14 @@ def test_pruning_keeps_a_symlinked_store_and_leaves_hard_links_alone(tmp_path, c
     assert len(store.read_text().splitlines()) == 1
 
 
+def test_a_torn_last_line_is_ended_before_new_records(tmp_path):
+    store = tmp_path / "torn.jsonl"
+    store.write_bytes(_record_line({**QUICK, "seed": 7}).encode() + b"\n" + b'{"key": "abc", "ca')
+    recs = sweep.run_sweep([QUICK], store, workers=1, progress=False)
+    lines = store.read_bytes().split(b"\n")
+    assert lines[1] == b'{"key": "abc", "ca' and json.loads(lines[2])["key"] == recs[0]["key"]
+
+
 def test_a_full_disk_under_the_store_is_one_line(tmp_path, monkeypatch):
     store = tmp_path / "full.jsonl"
     def full(store, data):
