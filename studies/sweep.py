@@ -94,24 +94,43 @@ class StoreError(RuntimeError):
 
 
 def prune_store(path, keep) -> int:
-    """Rewrite the store with only the records whose key is in ``keep``; returns how many went."""
+    """Rewrite the store with only the records whose key is in ``keep``; returns how many went.
+
+    Holds the store's lock while it rewrites (StoreError if a sweep holds it). The rewrite is a
+    new file put in place atomically, under the name a symlink points to; a store with other hard
+    links is left as it is (a warning says so), since the new file would split them into two
+    stores."""
     from mbs.util.fileio import atomic_write
     p = Path(path)
     if not p.exists():
         return 0
-    kept, dropped = [], 0
-    for line in p.read_bytes().splitlines():
+    p = p.resolve()
+    lock = _lock_store(p)
+    try:
+        links = os.fstat(lock.fileno()).st_nlink
+        if links > 1:
+            print(f"warning: {p}: not pruned, the store has {links - 1} other hard link"
+                  f"{'s' * (links > 2)} that would keep the old records", file=sys.stderr)
+            return 0
+        kept, dropped = [], 0
+        for line in p.read_bytes().splitlines():
+            try:
+                key = json.loads(line.decode("utf-8"))["key"]
+            except (ValueError, KeyError, TypeError, IndexError):
+                key = None
+            if isinstance(key, str) and key in keep:
+                kept.append(line)
+            else:
+                dropped += 1
         try:
-            key = json.loads(line.decode("utf-8"))["key"]
-        except (ValueError, KeyError, TypeError, IndexError):
-            key = None
-        if isinstance(key, str) and key in keep:
-            kept.append(line)
-        else:
-            dropped += 1
-    with atomic_write(p, "wb") as f:
-        f.write(b"".join(line + b"\n" for line in kept))
-    return dropped
+            with atomic_write(p, "wb") as f:
+                f.write(b"".join(line + b"\n" for line in kept))
+        except OSError as exc:
+            raise StoreError(f"the store {str(path)!r} could not be pruned ({exc}); it is "
+                             "unchanged") from None
+        return dropped
+    finally:
+        lock.close()
 
 
 def _is_record(rec) -> bool:
@@ -155,61 +174,65 @@ def load_store(path) -> dict:
     return out
 
 
-def _end_torn_line(path) -> None:
-    """A kill during a write can leave a partial last line; end it so new records start clean."""
-    p = Path(path)
-    if p.exists() and p.stat().st_size:
-        with open(p, "rb+") as f:
-            f.seek(-1, os.SEEK_END)
-            if f.read(1) != b"\n":
-                f.write(b"\n")
+def _end_torn_line(store) -> None:
+    """A kill during a write can leave a partial last line; end it so new records start clean.
+    ``store`` is the locked store (``_lock_store``)."""
+    size = os.fstat(store.fileno()).st_size
+    if size:
+        store.seek(size - 1)                    # opened for appending: writes still go to the end
+        if store.read(1) != b"\n":
+            _write(store, b"\n")
 
 
-def _append(path, rec) -> None:
-    """One record as one line, written with a single write and fsynced: a kill leaves at most
-    a torn last line, which load_store skips."""
-    line = (json.dumps(normalise(rec)) + "\n").encode()
-    with open(path, "ab") as f:
-        f.write(line)
-        f.flush()
-        os.fsync(f.fileno())
+def _append(store, rec) -> None:
+    """One record as one line, written with a single write to the locked store and fsynced: a
+    kill leaves at most a torn last line, which load_store skips."""
+    _write(store, (json.dumps(normalise(rec)) + "\n").encode())
+
+
+def _write(store, data: bytes) -> None:
+    try:
+        view = memoryview(data)
+        while view:                             # a write to a regular file is whole but for a full disk
+            view = view[store.write(view):]
+        os.fsync(store.fileno())
+    except OSError as exc:                      # a full disk: one line; resume is exact
+        raise StoreError(f"the store {store.name!r} cannot be written ({exc.strerror or exc}); "
+                         "the finished cases are kept, run the sweep again to resume") from None
 
 
 def _check_store(path) -> None:
-    """Refuse, before any work, a store that cannot be written."""
+    """Refuse, before any work, a store that cannot be written, or whose folder cannot (the
+    store is rewritten in place by ``prune_store`` through a temporary file next to it)."""
+    from mbs.util.fileio import writable_folder
     p = Path(path)
     if p.is_dir():
         raise StoreError(f"the store {str(p)!r} is a folder; give a file name (e.g. {p / 'sweep.jsonl'})")
-    try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        with open(p, "ab"):
-            pass
-    except OSError as exc:
-        raise StoreError(f"the store {str(p)!r} cannot be written: {exc}") from None
+    why = writable_folder(p.resolve().parent)
+    if why:
+        raise StoreError(f"the store {str(p)!r} cannot be written: its folder is not writable ({why})")
 
 
 def _lock_store(path):
-    """An exclusive lock on ``<store>.lock`` for the sweep's life (released by the system when the
-    process ends, even by kill -9); a second sweep on the same store is refused."""
+    """The store opened for appending, with an exclusive lock on the file itself for the sweep's
+    life (``mbs.util.filelock``): whatever name reaches the file (a symlink, a hard link, another
+    relative path), a second sweep on it is refused, so each case is run and stored once. The
+    system releases the lock when the process ends, even by kill -9."""
+    from mbs.util.filelock import FileLocked, lock_file
     try:
-        import fcntl
-    except ImportError:                       # not POSIX: no lock
-        return None
-    lock = open(f"{path}.lock", "a+")
-    try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        lock.seek(0)
-        holder = lock.read().strip()
-        lock.close()
+        return lock_file(path)
+    except FileLocked as exc:
         raise StoreError(f"the store {str(path)!r} is in use by another sweep"
-                         f"{' (process ' + holder + ')' if holder else ''}; wait for it to end "
+                         f"{f' (process {exc.holder})' if exc.holder else ''}; wait for it to end "
                          "or use another store") from None
-    lock.seek(0)
-    lock.truncate()
-    lock.write(str(os.getpid()))
-    lock.flush()
-    return lock
+    except OSError as exc:
+        raise StoreError(f"the store {str(path)!r} cannot be written: {exc}") from None
+
+
+def store_holder(path) -> int | None:
+    """The pid of the sweep holding the store ``path`` (Linux), else None."""
+    from mbs.util.filelock import lock_holder
+    return lock_holder(path)
 
 
 def dask_address(dask: str | None) -> str | None:
@@ -245,7 +268,7 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
     _check_store(store)
     lock = _lock_store(store)
     try:
-        _end_torn_line(store)
+        _end_torn_line(lock)
         done = load_store(store)
         todo, seen = [], {k for k, rec in done.items() if "error" not in rec}   # failures are retried
         for c in cases:
@@ -257,7 +280,7 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
                    disable=not progress)
 
         def finished(rec):
-            _append(store, rec)
+            _append(lock, rec)
             done[rec["key"]] = rec
             bar.update()
 
@@ -273,8 +296,7 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
         finally:
             bar.close()
     finally:
-        if lock is not None:
-            lock.close()
+        lock.close()
     return [done[case_key(c)] for c in cases]
 
 
@@ -354,7 +376,7 @@ def _run_dask(todo, finished, address, workers):
         try:
             client = Client(address, timeout="10s")
         except Exception as exc:             # OSError, TimeoutError, ValueError (a bad address)
-            raise SystemExit(f"error: could not reach the Dask scheduler at {address!r}: {exc}") from None
+            raise StoreError(f"could not reach the Dask scheduler at {address!r}: {exc}") from None
     import logging
     quiet = logging.getLogger("distributed.client")   # its reconnect tracebacks; we say it in a line
     level = quiet.level
@@ -404,6 +426,8 @@ def one_at_a_time(base: dict, param: str, values) -> list[dict]:
     return [{**base, "params": {**base.get("params", {}), param: float(v)}} for v in values]
 
 
+MAX_CASES = 100_000        # a grid beyond this is a mistake (days of runs, a store of GBs)
+
 # scenario fields a sweep axis may name, with the type their values take
 SCENARIO_AXES = {"speed_kmh": float, "duration": float, "dt": float, "seed": int,
                  "irregularity_scale": float, "rotor_speed": float, "discard": float,
@@ -415,6 +439,7 @@ def grid(base: dict, axes) -> list[dict]:
     slowest; a name is a parameter symbol (into ``params``) or a field of SCENARIO_AXES. One
     axis of parameter symbol gives the cases ``one_at_a_time`` gives."""
     import itertools
+    import math
 
     from mbs import ParameterError, Parameters
     names = [n for n, _ in axes]
@@ -424,6 +449,15 @@ def grid(base: dict, axes) -> list[dict]:
                                  f"nor a scenario field ({', '.join(SCENARIO_AXES)})")
     if len(set(names)) != len(names):
         raise ParameterError(f"--param: each name once, got {names}")
+    n = math.prod(len(values) for _, values in axes)
+    if n > MAX_CASES:
+        raise ParameterError(f"--values: the grid has {n:,} cases ({' x '.join(str(len(v)) for _, v in axes)}), "
+                             f"more than {MAX_CASES:,}; sweep fewer values or split the grid")
+    for name, values in axes:
+        if SCENARIO_AXES.get(name) is int:
+            odd = [v for v in values if not float(v).is_integer()]
+            if odd:
+                raise ParameterError(f"--param {name}: the values must be integers, got {odd[0]!r}")
     cases = []
     for combo in itertools.product(*(values for _, values in axes)):
         case = {**base, "params": dict(base.get("params", {}))}
@@ -440,14 +474,17 @@ def grid(base: dict, axes) -> list[dict]:
 
 def check_cases(cases: list[dict]) -> None:
     """Refuse, before any work, cases that cannot run (unknown symbol or engine, bad values)."""
+    from mbs import ParameterError
     from mbs.simulation import ENGINES
     for c in cases:
         if c.get("engine", "newmark") not in ENGINES:
-            raise SystemExit(f"error: engine must be one of {ENGINES}, got {c.get('engine')!r}")
+            raise ParameterError(f"engine must be one of {ENGINES}, got {c.get('engine')!r}")
         try:
             scenario_of(c)
-        except Exception as exc:                  # ParameterError: one clear line
-            raise SystemExit(f"error: {exc}") from None
+        except ParameterError:
+            raise
+        except Exception as exc:                  # a value of the wrong type: one clear line too
+            raise ParameterError(f"{type(exc).__name__}: {exc}") from None
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -507,6 +544,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def base_case(args) -> dict:
     """The case every grid point starts from: the given scenario options only."""
+    from mbs import ParameterError
     from mbs.physics.parameters import parse_assignments
     base = {"speed_kmh": args.speed, "duration": args.duration, "seed": args.seed, "engine": args.engine}
     for name in ("dt", "track", "irregularity", "irregularity_scale", "motor", "tread", "carbody",
@@ -516,12 +554,12 @@ def base_case(args) -> dict:
     if args.wavelengths is not None:
         base["wavelengths"] = list(args.wavelengths)
     if args.carbody_modes is not None and args.carbody != "flexible":
-        raise SystemExit("error: --carbody-modes applies to --carbody flexible only")
+        raise ParameterError("--carbody-modes applies to --carbody flexible only")
     if args.set:
         try:
             base["params"] = {k: float(v) for k, v in parse_assignments(args.set).items()}
         except ValueError as exc:               # ParameterError, or a value that is no number
-            raise SystemExit(f"error: --set: {exc}") from None
+            raise ParameterError(f"--set: {exc}") from None
     return base
 
 
@@ -531,16 +569,12 @@ def main(argv=None) -> int:
     if len(args.param) != len(args.values):
         ap.error(f"give one --values list after each --param ({len(args.param)} --param, "
                  f"{len(args.values)} --values)")
-    axes = list(zip(args.param, args.values))
-    base = base_case(args)
+    from mbs import ParameterError
     try:
-        cases = grid(base, axes)
-    except ValueError as exc:                    # ParameterError: one clear line
-        raise SystemExit(f"error: {exc}") from None
-    check_cases(cases)
-    try:
+        cases = grid(base_case(args), list(zip(args.param, args.values)))
+        check_cases(cases)
         recs = run_sweep(cases, args.store, args.workers, args.dask)
-    except StoreError as exc:
+    except (ParameterError, StoreError) as exc:  # bad values exit 2, as `mbs simulate`'s do
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

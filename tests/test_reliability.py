@@ -231,6 +231,19 @@ def test_unwritable_stores_are_refused_before_any_work(tmp_path, monkeypatch):
             sweep.run_sweep([QUICK], store, workers=1, progress=False)
 
 
+def test_a_store_in_a_folder_that_cannot_be_written_is_refused_up_front(tmp_path, monkeypatch):
+    # the store itself is writable, its folder not (as for a non-root user in a read-only folder):
+    # prune_store's atomic rewrite would fail there after all the work
+    from mbs.util import fileio
+    store = tmp_path / "s.jsonl"
+    store.write_bytes(b"")
+    monkeypatch.setattr(fileio, "writable_folder",
+                        lambda folder: "PermissionError: denied" if Path(folder) == tmp_path else None)
+    monkeypatch.setattr(sweep, "run_case", lambda c: pytest.fail("a case ran"))
+    with pytest.raises(sweep.StoreError, match="its folder is not writable"):
+        sweep.run_sweep([QUICK], store, workers=1, progress=False)
+
+
 def test_a_second_sweep_on_the_same_store_is_refused(tmp_path):
     store = tmp_path / "busy.jsonl"
     held = sweep._lock_store(store)
@@ -244,6 +257,78 @@ def test_a_second_sweep_on_the_same_store_is_refused(tmp_path):
     finally:
         held.close()
     assert "metrics" in sweep.run_sweep([QUICK], store, workers=1, progress=False)[0]
+
+
+@pytest.mark.parametrize("name", ["symlink", "hardlink", "relative"])
+def test_the_lock_is_on_the_store_itself_whatever_its_name(tmp_path, monkeypatch, name):
+    store = tmp_path / "real.jsonl"
+    held = sweep._lock_store(store)
+    other = tmp_path / "other.jsonl"
+    if name == "symlink":
+        other.symlink_to(store)
+    elif name == "hardlink":
+        os.link(store, other)
+    else:
+        monkeypatch.chdir(tmp_path)
+        other = Path("sub/../real.jsonl")
+        (tmp_path / "sub").mkdir()
+    monkeypatch.setattr(sweep, "run_case", lambda c: pytest.fail("a case ran twice"))
+    try:
+        assert not Path(f"{store}.lock").exists()     # no lock file whose removal lets one in
+        with pytest.raises(sweep.StoreError, match=rf"in use by another sweep \(process {os.getpid()}\)"):
+            sweep.run_sweep([QUICK], other, workers=1, progress=False)
+        with pytest.raises(sweep.StoreError, match="in use"):
+            sweep.prune_store(other, set())
+    finally:
+        held.close()
+    assert store.read_bytes() == b""
+
+
+def test_two_sweeps_through_other_names_store_each_case_once(tmp_path):
+    store = tmp_path / "s.jsonl"
+    store.touch()
+    (tmp_path / "sym.jsonl").symlink_to(store)
+    os.link(store, tmp_path / "hard.jsonl")
+    values = [2e5 * 1.3 ** i for i in range(6)]
+    cmd = [sys.executable, "-m", "studies.sweep", "--param", "Km1", "--values", *map(str, values),
+           "--duration", "0.5", "--workers", "1", "--store"]
+    procs = [subprocess.Popen(cmd + [str(tmp_path / n)], cwd=ROOT, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+             for n in ("s.jsonl", "sym.jsonl", "hard.jsonl")]
+    results = [(p.wait(timeout=240), p.stderr.read()) for p in procs]
+    assert sum(rc == 0 for rc, _ in results) >= 1
+    assert all(rc == 0 or (rc == 2 and "in use" in err) for rc, err in results), results
+    keys = [json.loads(line)["key"] for line in store.read_text().splitlines()]
+    assert len(keys) == len(set(keys)) == len(values)           # run and stored exactly once
+
+
+def test_pruning_keeps_a_symlinked_store_and_leaves_hard_links_alone(tmp_path, capsys):
+    store = tmp_path / "s.jsonl"
+    recs = sweep.run_sweep([QUICK, {**QUICK, "seed": 5}], store, workers=1, progress=False)
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(store)
+    assert sweep.prune_store(link, {recs[0]["key"]}) == 1
+    assert link.is_symlink() and len(store.read_text().splitlines()) == 1
+    os.link(store, tmp_path / "hard.jsonl")
+    assert sweep.prune_store(store, set()) == 0 and "hard link" in capsys.readouterr().err
+    assert len(store.read_text().splitlines()) == 1
+
+
+def test_a_torn_last_line_is_ended_before_new_records(tmp_path):
+    store = tmp_path / "torn.jsonl"
+    store.write_bytes(_record_line({**QUICK, "seed": 7}).encode() + b"\n" + b'{"key": "abc", "ca')
+    recs = sweep.run_sweep([QUICK], store, workers=1, progress=False)
+    lines = store.read_bytes().split(b"\n")
+    assert lines[1] == b'{"key": "abc", "ca' and json.loads(lines[2])["key"] == recs[0]["key"]
+
+
+def test_a_full_disk_under_the_store_is_one_line(tmp_path, monkeypatch):
+    store = tmp_path / "full.jsonl"
+    def full(store, data):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(sweep.os, "fsync", lambda fd: full(None, None))
+    with pytest.raises(sweep.StoreError, match="No space left on device.*resume"):
+        sweep.run_sweep([QUICK], store, workers=1, progress=False)
 
 
 def _killing_run_case(case):
@@ -329,8 +414,7 @@ def test_ctrl_c_during_a_sweep_exits_130_and_keeps_the_store(tmp_path, workers):
     proc = _long_sweep(store, workers)
     try:
         deadline = time.time() + 120                      # wait for the cases to be under way
-        lock = Path(f"{store}.lock")                      # written once the sweep holds the store
-        while time.time() < deadline and not (lock.exists() and lock.read_text().strip() and
+        while time.time() < deadline and not (sweep.store_holder(store) == proc.pid and
                                                (workers == 1 or len(_children(proc.pid)) >= workers)):
             time.sleep(0.2)
         time.sleep(1.0)
@@ -397,6 +481,26 @@ def test_coarse_discretisation_warns_naming_outputs_and_what_to_use():
     assert res.warnings and res.to_dict()["outside_validity"] is True
 
 
+def test_slab_track_outside_its_converged_range_warns_and_flags():
+    from mbs.physics.discretisation import discretisation_warnings as dw
+    slab = Scenario(track="slab")
+    for base in ("rigid", "elastic"):
+        assert dw(slab.replace(slab_base=base), "newmark") == []
+        assert dw(slab.replace(slab_base=base), "spectral") == []
+    (w,) = dw(slab.replace(n_modes=10), "newmark")
+    assert "n_modes = 10" in w and "--modes 180" in w and "per fastener bay" in w
+    (w,) = dw(slab.replace(n_sleepers=36, n_modes=180, slab_modes=120), "spectral")
+    assert "n_sleepers = 36" in w and "rigid base" in w and "--sleepers 60" in w
+    assert dw(slab.replace(n_sleepers=52), "newmark") == []
+    (w,) = dw(slab.replace(n_sleepers=52, slab_base="elastic"), "newmark")
+    assert "elastic base (>= 60)" in w
+    (w,) = dw(slab.replace(slab_modes=1), "newmark")
+    assert "slab_modes = 1" in w and "--slab-modes 120" in w
+    res = simulate(slab.replace(slab_modes=1, duration=0.2), engine="newmark", progress=False)
+    assert any("slab_modes = 1" in w for w in res.warnings)
+    assert res.to_dict()["outside_validity"] is True
+
+
 def test_spectral_engine_refuses_local_defects_without_asking_for_a_smaller_dt():
     r = run("simulate", "--engine", "spectral", "--wheel-flat", "1", "0.04", "--quiet")
     assert r.returncode == 2 and "reduce dt" not in r.stderr and "--engine newmark" in r.stderr
@@ -457,6 +561,39 @@ def test_memory_is_estimated_before_the_run(monkeypatch):
         simulate(Scenario(duration=2.0), engine="newmark", progress=False)
     monkeypatch.setattr(simulation, "available_memory", lambda: 10**12)
     simulate(Scenario(duration=0.05, track="rigid"), engine="newmark", progress=False)
+
+
+def test_memory_check_honours_cgroup_limits(tmp_path):
+    from mbs.util.memory import cgroup_headroom
+    v2 = tmp_path / "v2"
+    (v2 / "job" / "step").mkdir(parents=True)
+    (v2 / "job" / "memory.max").write_text("3000000000\n")      # the parent's limit applies too
+    (v2 / "job" / "memory.current").write_text("1000000000\n")
+    (v2 / "job" / "step" / "memory.max").write_text("max\n")
+    assert cgroup_headroom("0::/job/step\n", v2) == 2_000_000_000
+    v1 = tmp_path / "v1"
+    (v1 / "memory").mkdir(parents=True)                          # a container: its own at the root
+    (v1 / "memory" / "memory.limit_in_bytes").write_text("1500000000\n")
+    (v1 / "memory" / "memory.usage_in_bytes").write_text("500000000\n")
+    assert cgroup_headroom("4:memory:/elsewhere/abc\n1:cpu:/\n", v1) == 1_000_000_000
+    (v1 / "memory" / "memory.limit_in_bytes").write_text("9223372036854771712\n")   # no limit
+    assert cgroup_headroom("4:memory:/\n", v1) is None
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_memory_check_honours_the_address_space_limit():
+    prog = ("import resource, sys\n"
+            "from mbs import Scenario, ParameterError, simulation\n"
+            "from mbs.util.memory import _status_kib\n"
+            "mapped = _status_kib('VmSize') * 1024\n"
+            "resource.setrlimit(resource.RLIMIT_AS, (mapped + 400 * 2**20, resource.RLIM_INFINITY))\n"
+            "print(simulation.available_memory() <= 400 * 2**20)\n"
+            "try:\n"
+            "    simulation.check_memory(Scenario(duration=100.0, dt=1e-4))\n"
+            "except ParameterError as exc:\n"
+            "    print('refused', 'ulimit -v' in str(exc))\n")
+    r = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=120)
+    assert r.stdout.split() == ["True", "refused", "True"], r.stderr
 
 
 def test_small_cli_inputs_are_named():
@@ -548,3 +685,228 @@ def test_env_baseline_cache_is_bounded(monkeypatch):
     for seed in range(6):
         ms.baseline_metrics(cond, seed)
     assert [k[1] for k in ms._BASELINES] == [3, 4, 5]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("library", ["numpy", "numba", "scipy"])
+@pytest.mark.parametrize("how", ["module", "script"])
+def test_ctrl_c_while_the_libraries_load_exits_130_without_a_traceback(library, how):
+    import signal
+    import time
+    cmd = ([sys.executable, "-m", "mbs"] if how == "module"
+           else [str(Path(sys.executable).with_name("mbs"))])
+    proc = subprocess.Popen(cmd + ["simulate", "--duration", "0.05", "--track", "rigid", "--quiet"],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    maps = Path(f"/proc/{proc.pid}/maps")
+    try:                                 # Ctrl-C once the library's extension modules are loaded
+        deadline = time.time() + 30
+        while time.time() < deadline and proc.poll() is None and f"/{library}/" not in maps.read_text():
+            time.sleep(0.002)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and "Traceback" not in err and "interrupted" in err, err
+
+
+# --- damaged or odd input files -----------------------------------------------------------------
+def _profile_csv(path, x, header="x,z"):
+    z = 1e-3 * np.sin(2 * np.pi * np.asarray(x, float) / 7.0)
+    path.write_text(header + "\n" + "\n".join(f"{a:.10g},{b:.6g}" for a, b in zip(x, z)) + "\n")
+    return path
+
+
+def test_profile_positions_in_millimetres_or_a_mistyped_position_are_refused(tmp_path):
+    from mbs.excitation.measured import read
+    mm = _profile_csv(tmp_path / "mm.csv", np.arange(0, 400_000_000, 250.0)[:2000])
+    with pytest.raises(ParameterError, match="look like millimetres.*x_mm"):
+        read(mm)
+    assert read(_profile_csv(tmp_path / "mm_ok.csv", np.arange(0, 500_000, 250.0), "x_mm,z_m")).dx == 0.25
+    x = np.arange(0, 400.0, 0.25)
+    x[-1] = 1e9                                    # one typo would resample to 4e9 samples
+    with pytest.raises(ParameterError, match=r"line 1601: x = 1e\+09 follows 399.5.*mistyped"):
+        read(_profile_csv(tmp_path / "typo.csv", x))
+    # the file of `mbs irregularity` states its unit in a comment line: a 2 m spacing is metres
+    f = tmp_path / "irr.csv"
+    from mbs.cli import main
+    assert main(["irregularity", "--wavelengths", "8", "200", "--dx", "2", "--length", "2000",
+                 "--output", str(f)]) == 0
+    assert f.read_text().splitlines()[1] == "x,z" and read(f).dx == 2.0
+
+
+@pytest.mark.parametrize("how", ["empty", "truncated", "units-not-json", "units-not-dict",
+                                 "units-bad-unit", "object-array"])
+def test_a_damaged_npz_profile_is_one_line(tmp_path, how):
+    from mbs.excitation.measured import read
+    f = tmp_path / "p.npz"
+    x = np.arange(0, 200.0, 0.25)
+    units = {"units-not-json": "{units: m", "units-not-dict": '["m"]',
+             "units-bad-unit": '{"units": {"z": "furlong"}}'}.get(how, '{"units": {"x": "m"}}')
+    if how == "object-array":
+        np.savez(f, x=np.array([object()] * 2, dtype=object), z=x)
+    else:
+        np.savez(f, x=x, z=1e-3 * np.sin(x), units=np.array(units))
+    if how == "empty":
+        f.write_bytes(b"")
+    elif how == "truncated":
+        f.write_bytes(f.read_bytes()[:300])
+    with pytest.raises(ParameterError, match="--profile"):
+        read(f)
+    r = run("simulate", "--engine", "newmark", "--duration", "0.1", "--profile", str(f), "--quiet")
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("text,fragment", [('{"Km1": 1' + "0" * 400 + "}", "too large"),
+                                           ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+                                           ('{"Km1": 1e6, "Km1": 2e6}', "'Km1' is given twice")])
+def test_odd_parameter_files_are_one_line(tmp_path, text, fragment):
+    f = tmp_path / "p.json"
+    f.write_text(text)
+    r = run("params", "--params", str(f))
+    assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_fifo_in_the_cache_folder_is_skipped_and_replaced(cache, capsys):
+    import signal
+    folder, calls = cache
+    sc = Scenario()
+    rc.track_receptance(sc, 600.0)
+    (f,) = folder.glob("receptance-*.npz")
+    f.unlink()
+    os.mkfifo(f)                                       # reading it would block for ever
+    rc._MEMORY.clear()
+    def blocked(*_):
+        raise TimeoutError("the reader blocked on the FIFO")
+    previous = signal.signal(signal.SIGALRM, blocked)
+    signal.alarm(20)
+    try:
+        rc.track_receptance(sc, 600.0)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+    assert "not a regular file; skipped" in capsys.readouterr().err and f.is_file()
+    assert rc.cache_info()["files"] == 1
+
+
+@pytest.mark.parametrize("part", ["nbi", "nbc"])
+def test_a_truncated_numba_kernel_is_rebuilt(tmp_path, part):
+    # a tiny kernel cached as numba does it: its index or data file truncated makes numba raise,
+    # unless the file is dropped first (what kernel_cache.configure does)
+    (tmp_path / "kern.py").write_text("import numba\n@numba.njit(cache=True)\ndef f(x):\n    return 2 * x\n")
+    prog = ("import sys, numba; sys.path.insert(0, {d!r}); numba.config.CACHE_DIR = {d!r} + '/nb'\n"
+            "{pre}\nimport kern; print(kern.f(21))\n")
+    drop = "from mbs.util.kernel_cache import drop_unreadable_kernels as d; print(d({d!r} + '/nb'))"
+
+    def py(pre=""):
+        return subprocess.run([sys.executable, "-c", prog.format(d=str(tmp_path), pre=pre.format(d=str(tmp_path)))],
+                              capture_output=True, text=True, timeout=120)
+    assert py().stdout.split() == ["42"]
+    assert py(drop).stdout.split() == ["0", "42"]      # intact files are kept
+    (damaged,) = (tmp_path / "nb").rglob(f"*.{part}")
+    damaged.write_bytes(damaged.read_bytes()[:-7])
+    assert py().returncode != 0                        # numba itself does not recover
+    r = py(drop)
+    assert r.stdout.split() == ["1", "42"] and "unreadable numba kernel" in r.stderr
+    assert py().stdout.split() == ["42"]               # rebuilt
+
+
+def test_outputs_are_checked_before_the_run_one_file_per_name(tmp_path):
+    (tmp_path / "dir").mkdir()
+    (tmp_path / "file.txt").write_text("")
+    a = str(tmp_path / "a.npz")
+    for args, fragment in ((["--output", a, "--json", a], "name the same file"),
+                           (["--output", a, "--json", str(tmp_path / "dir/../a.npz")], "name the same file"),
+                           (["--output", str(tmp_path / "dir")], "is a folder"),
+                           (["--json", str(tmp_path / "dir") + "/"], "is a folder"),
+                           (["--output", "/proc/a.npz"], "cannot be written"),
+                           (["--engine", "exudyn", "--exudyn-sensors", str(tmp_path / "file.txt")],
+                            "not a folder"),
+                           (["--engine", "exudyn", "--exudyn-solution", str(tmp_path / "dir") + "/"],
+                            "is a folder")):
+        r = run("simulate", "--duration", "0.05", "--track", "rigid", "--quiet", *args)
+        assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+        assert "quantity" not in r.stdout                # refused before the run
+    assert not Path(a).exists()
+
+
+@pytest.fixture(scope="module")
+def saved_run(tmp_path_factory):
+    from mbs import simulate as sim
+    path = tmp_path_factory.mktemp("run") / "run.npz"
+    sim(Scenario(duration=0.2, track="rigid"), engine="newmark", progress=False).save(path)
+    return path
+
+
+def _variant(src, dst, **change):
+    with np.load(src) as d:
+        arrays = {k: d[k] for k in d.files}
+    arrays.update(change)
+    np.savez(dst, **{k: v for k, v in arrays.items() if v is not None})
+    return dst
+
+
+def _damaged_runs(saved_run, tmp_path):
+    n = np.load(saved_run)["t"].size
+    runs = {"empty": tmp_path / "empty.npz", "truncated": tmp_path / "trunc.npz"}
+    runs["empty"].write_bytes(b"")
+    runs["truncated"].write_bytes(saved_run.read_bytes()[: saved_run.stat().st_size // 2])
+    for name, change in (("zero-length", {"t": np.zeros(0), "carbody_z_disp": np.zeros(0),
+                                          "carbody_pitch_disp": np.zeros(0), "motor1_z_acc": np.zeros(0)}),
+                         ("scalar-t", {"t": np.array(0.1)}),
+                         ("t-of-another-length", {"t": np.arange(n + 7) * 5e-4}),
+                         ("nan-signal", {"carbody_z_disp": np.full(n, np.nan), "motor1_z_acc": np.full(n, np.nan)}),
+                         ("too-short", {"t": np.zeros(1), "carbody_z_disp": np.zeros(1),
+                                        "carbody_pitch_disp": np.zeros(1), "motor1_z_acc": np.zeros(1)}),
+                         ("bad-inputs-json", {"inputs_json": np.array("{not json")}),
+                         ("odd-inputs-json", {"inputs_json": np.array('{"inputs": {"params": {"Km1": "x"}}}')})):
+        runs[name] = _variant(saved_run, tmp_path / f"{name}.npz", **change)
+    return runs
+
+
+def test_compare_and_animate_refuse_damaged_runs_in_one_line(saved_run, tmp_path, capsys):
+    from mbs.cli import main                      # in-process: an exception would fail the test
+    measured = tmp_path / "measured.csv"
+    t = np.arange(400) * 5e-4
+    measured.write_text("t,motor1_z_acc\n" + "\n".join(f"{a:g},{np.sin(300 * a):g}" for a in t))
+    for name, f in _damaged_runs(saved_run, tmp_path).items():
+        if "inputs-json" not in name:
+            assert main(["compare", str(measured), str(f), "--signal", "motor1_z_acc"]) == 2, name
+            err = capsys.readouterr().err
+            assert len(err.strip().splitlines()) == 1 and str(f) in err, (name, err)
+        assert main(["animate", str(f), "--out", str(tmp_path / "a.gif")]) == 2, name
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "animate" in err, (name, err)
+        assert not (tmp_path / "a.gif").exists()
+
+
+def test_animate_says_when_length_runs_past_the_run_and_animates_what_there_is(saved_run, tmp_path):
+    import time
+    begin = time.perf_counter()
+    r = run("animate", str(saved_run), "--out", str(tmp_path / "a.gif"), "--length", "1000",
+            "--fps", "10", "--slowdown", "1")
+    assert r.returncode == 0 and "runs past the end of the run (0.2 s)" in r.stderr
+    assert time.perf_counter() - begin < 60
+    from PIL import Image
+    assert Image.open(tmp_path / "a.gif").n_frames == 2       # 0.2 s at 10 frames/s
+
+
+@pytest.mark.parametrize("args,fragment", [(["--set", "Mm=1e-80"], "eigen analysis is inaccurate"),
+                                           (["--set", "Km1=1e300"], "static stiffness is singular"),
+                                           (["--set", "Km1=0", "--set", "Km2=0"], "zero: Km1, Km2"),
+                                           (["--track", "ballasted", "--set", "Kp=0"], "Kp = 0"),
+                                           (["--track", "slab", "--set", "Kca=0"], "Kca = 0")])
+def test_modes_refuses_what_simulate_refuses(args, fragment):
+    r = run("modes", *args)
+    assert r.returncode == 2 and fragment in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert "eigenfrequencies" not in r.stdout and "RuntimeWarning" not in r.stderr
+
+
+def test_the_eigen_check_passes_every_preset_and_car_body():
+    from mbs.analysis import modes
+    from mbs.physics.paramfiles import load, preset_names
+    for name in preset_names():
+        p = load(name, (), {}, warn=False).params
+        for motor in ("elastic", "lumped", "isolated"):
+            for bending in (0, 6):
+                assert modes.modal_table(p, motor, "worn", bending)["modes"]
