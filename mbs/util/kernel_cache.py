@@ -110,10 +110,12 @@ def configure() -> str:
     except OSError:
         target = Path(tempfile.gettempdir()) / f"mbs-numba-{os.getuid() if hasattr(os, 'getuid') else 0}" / key
         target.mkdir(parents=True, exist_ok=True)
-    drop_unreadable_kernels(target)
+    # the folder and the locator first: reading an index can import the package's modules it
+    # names, whose kernels then take their cache from numba's settings at that moment
     numba.config.CACHE_DIR = str(target)
     _configured = str(target)
     install_locator()
+    drop_unreadable_kernels(target)
     return _configured
 
 
