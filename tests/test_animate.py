@@ -16,7 +16,13 @@ def test_animate_gif_from_a_newmark_run(tmp_path, capsys):
                  "--slowdown", "10"]) == 0
     from PIL import Image
     im = Image.open(gif)
-    assert im.n_frames == 5 and im.size[0] > 500
+    assert im.n_frames == 5 and im.size[0] >= 1200          # motors (0.7 m) a few dozen px long
+    frame = np.asarray(im.convert("RGB"))
+    # the motors' green (alpha 0.9 on white): four boxes of ~27 x 17 px, not hidden by the wheels
+    motor_green = np.all(np.abs(frame.astype(int) - [89, 191, 111]) < 30, axis=-1)
+    assert motor_green.sum() > 4 * 150
+    legend_side = frame[:, int(0.85 * frame.shape[1]):]
+    assert (legend_side.min(axis=-1) < 100).any()            # the legend's text
     assert "displacements x" in capsys.readouterr().err
     # a stated factor is used as given
     from mbs.analysis.animate import animate

@@ -87,8 +87,9 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
         return DRAWING_HEIGHTS[body.rstrip("0123456789")] + p.R
 
     size = {"carbody": (p.Lcar, 1.2), "frame": (2 * p.Lt + 0.8, 0.25), "motor": (0.7, 0.45)}
-    fig, ax = plt.subplots(figsize=(10, 2.5), dpi=80)
-    fig.subplots_adjust(left=0.02, right=0.98, top=0.88, bottom=0.2)
+    # 1350 x 324 px: the motors (0.7 m) are about 35 px long
+    fig, ax = plt.subplots(figsize=(15, 3.6), dpi=90)
+    fig.subplots_adjust(left=0.02, right=0.84, top=0.88, bottom=0.17)
     ax.set_xlim(-p.Lcar / 2 - 2, p.Lcar / 2 + 2)
     ax.set_ylim(-0.6, height("carbody") + 1.0)
     ax.set_aspect("equal")
@@ -98,8 +99,9 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
     colors = {"carbody": "#8cb3e6", "frame": "#e69a4d", "motor": "#4dbf66"}
     for b in names:
         kind = b.rstrip("0123456789")
-        if kind == "wheelset":
-            wheels[b] = ax.add_patch(patches.Circle((xb[b], height(b)), p.R, fc="#777", ec="k"))
+        if kind == "wheelset":          # light and below the motors, which hang beside them
+            wheels[b] = ax.add_patch(patches.Circle((xb[b], height(b)), p.R, fc="#c8c8c8", ec="k",
+                                                    zorder=1))
         else:
             w, h = size[kind]
             boxes[b] = ax.add_patch(patches.Rectangle((-w / 2, -h / 2), w, h, fc=colors[kind],
@@ -115,6 +117,13 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
     x_wheels = np.array([xb[f"wheelset{i}"] for i in range(1, 5)])
     rail_line, = ax.plot([], [], color="0.2", lw=2)
     title = ax.set_title("")
+    ax.legend(handles=[patches.Patch(fc=colors["carbody"], ec="k", label="car body"),
+                       patches.Patch(fc=colors["frame"], ec="k", label="bogie frames"),
+                       patches.Patch(fc=colors["motor"], ec="k", label="traction motors"),
+                       patches.Patch(fc="#c8c8c8", ec="k", label="wheelsets"),
+                       plt.Line2D([], [], color="k", lw=1.0, label="suspension elements"),
+                       plt.Line2D([], [], color="0.2", lw=2, label="rail (under the wheels)")],
+              loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
 
     def point_y(body, x, k):
         return height(body) - F * (z[body][k] - x * pitch[body][k])
