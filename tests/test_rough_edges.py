@@ -245,3 +245,20 @@ def test_plots_read_in_units_and_bands(engine, tmp_path, monkeypatch):
     assert any("clearance" in y and "mm" in y for y in labels)
     assert all(any(u in ax.get_title() for u in ("m/s²", "rad/s²", "mm", "kN"))
                for ax in axes if ax.get_title())
+
+
+def test_run_file_messages_name_what_is_wrong(tmp_path, capsys):
+    """animate on a CSV says what it needs (not numpy's allow_pickle text); a mistyped signal
+    gets the close names, not a complaint about the file (issue 27, item 9)."""
+    from mbs.cli import main
+    csv, npz = tmp_path / "run.csv", tmp_path / "run.npz"
+    assert main(["simulate", "--engine", "newmark", "--duration", "0.1", "--quiet",
+                 "--output", str(csv)]) == 0
+    assert main(["simulate", "--engine", "newmark", "--duration", "0.1", "--quiet",
+                 "--output", str(npz)]) == 0
+    capsys.readouterr()
+    assert main(["animate", str(csv), "--out", str(tmp_path / "a.gif")]) == 2
+    err = capsys.readouterr().err
+    assert "not a run's .npz" in err and "allow_pickle" not in err
+    assert main(["compare", str(csv), str(npz), "--signal", "motor1_z_ac"]) == 2
+    assert "did you mean motor1_z_acc" in capsys.readouterr().err

@@ -70,6 +70,11 @@ def _read_csv(path: Path, signal: str):
     data[:, 0] *= scale
     if data.shape[1] > 2:
         if header is None or signal not in header:
+            import difflib
+            close = difflib.get_close_matches(signal, header or [], n=3)
+            if close:
+                raise ParameterError(f"compare: no signal {signal!r} in {name}; did you mean "
+                                     f"{', '.join(close)}?")
             raise ParameterError(f"compare: {name} has {data.shape[1]} columns; it needs a header "
                                  f"naming a column {signal!r} (or only time and value)")
         col = header.index(signal)

@@ -16,6 +16,11 @@ def read_run(path, what: str, signals=None, min_samples: int = 2):
     """(t, {name: array}) of the saved run ``path``: every array, or only ``signals`` (all of
     which must be there). ``t`` must be 1-d, finite, increasing, of at least ``min_samples``,
     and each signal of its length and finite. ``what`` starts the messages (the command)."""
+    from pathlib import Path
+    if Path(path).suffix.lower() != ".npz":
+        raise ParameterError(f"{what}: {path} is not a run's .npz; save the run with 'simulate "
+                             "--output FILE.npz' (a .csv output holds the histories but not the "
+                             "vehicle it was run with)")
     try:
         with np.load(path, allow_pickle=False) as d:
             names = list(d.files)
@@ -24,9 +29,13 @@ def read_run(path, what: str, signals=None, min_samples: int = 2):
                                      "'simulate --output FILE.npz'")
             missing = [n for n in (signals or ()) if n not in names]
             if missing:
-                have = ", ".join(sorted(set(names) - {"t", "units", "inputs_json"})[:8])
-                raise ParameterError(f"{what}: {path} has no signal {missing[0]!r} (it has {have}"
-                                     f"{', ...' if len(names) > 11 else ''})")
+                import difflib
+                saved = sorted(set(names) - {"t", "units", "inputs_json"})
+                close = difflib.get_close_matches(missing[0], saved, n=3)
+                raise ParameterError(
+                    f"{what}: no signal {missing[0]!r} in the run {path}"
+                    + (f"; did you mean {', '.join(close)}?" if close else
+                       f" (it has {', '.join(saved[:8])}{', ...' if len(saved) > 8 else ''})"))
             keep = signals if signals is not None else [n for n in names if n not in ("t", "units", "inputs_json")]
             t = np.asarray(d["t"], float)
             data = {n: np.asarray(d[n], float) for n in keep}
