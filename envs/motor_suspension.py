@@ -93,7 +93,7 @@ from gymnasium import spaces
 from mbs import Parameters, ParameterError, Scenario, SolverError, simulate
 from mbs.util.blas import single_thread
 from mbs.excitation.irregularity import band_rms, default_class
-from mbs.simulation import DEFAULT_ENGINE
+from mbs.simulation import DEFAULT_ENGINE, SEED_FREE_ENGINES
 
 from .objective import DEFAULT_PENALTY, Objective, available_keys
 
@@ -127,7 +127,7 @@ class DesignConditions:
     wheel_polygons: tuple = ()          # ((wheelset, order, amplitude m[, phase]), ...)
 
     def scenario(self, design: dict, seed: int) -> Scenario:
-        p = Parameters().replace(**dict(self.params)).replace(**design)
+        p = _base_parameters(self.params).replace(**design)
         return Scenario(params=p, speed_kmh=self.speed_kmh, irregularity=self.irregularity,
                         motor=self.motor, track=self.track, dt=self.dt, duration=self.duration,
                         discard=(min(0.5, 0.25 * self.duration) if self.discard is None
@@ -136,6 +136,13 @@ class DesignConditions:
                         newmark_beta=self.newmark_beta, irregularity_scale=self.irregularity_scale,
                         carbody=self.carbody, carbody_modes=self.carbody_modes,
                         wheel_polygons=tuple(tuple(q) for q in self.wheel_polygons))
+
+
+@functools.lru_cache(maxsize=64)
+def _base_parameters(params: tuple) -> Parameters:
+    """Table 1 with the conditions' overrides (Parameters are frozen, so one copy serves every
+    evaluation: building and validating them cost about a tenth of a spectral evaluation)."""
+    return Parameters().replace(**dict(params))
 
 
 @dataclass
@@ -168,10 +175,17 @@ _BASELINES: dict = {}
 BASELINES_KEPT = 4096       # baselines cached (a new realisation per episode must not grow it forever)
 
 
+def baseline_key(conditions: DesignConditions, seed: int) -> tuple:
+    """The Table 1 baseline's cache key: the conditions and the realisation, or the conditions
+    alone on an engine that ignores the realisation (the spectral engine), whose baseline a new
+    seed per episode would otherwise compute again every episode."""
+    return conditions, (None if conditions.engine in SEED_FREE_ENGINES else int(seed))
+
+
 def baseline_metrics(conditions: DesignConditions, seed: int) -> dict:
-    """Metrics of the Table 1 design (cached per conditions and realisation, the most recent
+    """Metrics of the Table 1 design (cached per ``baseline_key``, the most recent
     BASELINES_KEPT of them)."""
-    key = (conditions, int(seed))
+    key = baseline_key(conditions, seed)
     if key not in _BASELINES:
         _BASELINES[key] = simulate(conditions.scenario({}, seed), engine=conditions.engine,
                                    progress=False).metrics()

@@ -17,6 +17,10 @@ from .analysis.results import Result, make_result  # noqa: F401  (make_result: r
 
 ENGINES = ("newmark", "exudyn", "spectral")
 DEFAULT_ENGINE = "exudyn"  # the multibody engine; Newmark is its independent cross-check
+# Engines whose result does not depend on Scenario.seed: the spectral engine gives the ensemble
+# (expected) values, so the irregularity realisation plays no role; caches keyed on the seed
+# (the env's Table 1 baseline) keep one entry for all seeds of these engines.
+SEED_FREE_ENGINES = frozenset({"spectral"})
 
 
 def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,

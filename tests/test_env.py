@@ -214,3 +214,61 @@ def test_step_after_terminated_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env.step(np.zeros(4, dtype=np.float32))
+
+
+def test_spectral_baseline_is_computed_once_for_all_realisations(monkeypatch):
+    """The spectral engine ignores the realisation, so a new irregularity seed per episode must
+    not compute the Table 1 baseline again (it used to, halving the env's rate)."""
+    from envs import motor_suspension as ms
+    monkeypatch.setattr(ms, "_BASELINES", {})
+    table1_runs = []
+    real = ms.simulate
+
+    def counting(sc, *a, **kw):
+        if sc.params == Parameters():
+            table1_runs.append(sc.seed)
+        return real(sc, *a, **kw)
+
+    monkeypatch.setattr(ms, "simulate", counting)
+    env = MotorSuspensionEnv(engine="spectral")
+    seeds, rewards = set(), []
+    for _ in range(4):
+        seeds.add(env.reset()[1]["irregularity_seed"])
+        rewards.append(env.step(np.array([0.3, -0.2, 0.5, -0.7], dtype=np.float32))[1])
+    assert len(seeds) == 4 and len(table1_runs) == 1
+    assert len(set(rewards)) == 1          # noise-free: the same design scores the same
+    # the premise of the shared entry: the spectral result does not depend on the seed ...
+    cond = DesignConditions(engine="spectral")
+    m = [simulate(cond.scenario({}, s), engine="spectral", progress=False).metrics() for s in (1, 2)]
+    assert m[0]["motor1_z_acc_rms"] == m[1]["motor1_z_acc_rms"]
+    # ... and a time-domain engine keeps one baseline per realisation
+    td = DesignConditions(engine="newmark")
+    assert ms.baseline_key(td, 1) != ms.baseline_key(td, 2)
+    assert ms.baseline_key(cond, 1) == ms.baseline_key(cond, 2)
+
+
+def test_package_version_is_read_once_per_process(monkeypatch):
+    """importlib.metadata parses the distribution's METADATA on every call: an env step must not
+    ask for it (it did twice per spectral step, through the receptance cache key)."""
+    import importlib.metadata
+    from mbs.util import kernel_cache
+    calls = []
+    real = importlib.metadata.version
+
+    def counting(name):
+        calls.append(name)
+        return real(name)
+
+    env = MotorSuspensionEnv(engine="spectral")
+    env.reset(seed=0)
+    clear = getattr(kernel_cache.package_version, "cache_clear", lambda: None)
+    clear()                                 # the first call after this one reads it
+    monkeypatch.setattr(importlib.metadata, "version", counting)
+    try:
+        for _ in range(3):
+            env.reset()
+            env.step(env.action_space.sample())
+        assert calls.count("mbs-rail-motor") <= 1
+        assert kernel_cache.package_version() == kernel_cache.package_version()
+    finally:
+        clear()

@@ -18,6 +18,7 @@ package's ``__init__`` calls it first.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import tempfile
@@ -55,8 +56,11 @@ def source_key(root: Path = PACKAGE_DIR, version: str | None = None) -> str:
     return h.hexdigest()[:16]
 
 
+@functools.cache
 def package_version() -> str:
-    """The installed distribution's version ("unknown" when run from a source tree)."""
+    """The installed distribution's version ("unknown" when run from a source tree), read once
+    per process: importlib.metadata parses the distribution's METADATA file on every call, which
+    cost about a sixth of a spectral evaluation when every receptance look-up asked for it."""
     try:
         from importlib.metadata import version
         return version("mbs-rail-motor")
