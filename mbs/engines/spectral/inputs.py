@@ -2,6 +2,8 @@
 the stationarity check, and the frequency quadrature over the band."""
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ...excitation import irregularity
@@ -34,12 +36,20 @@ def frequency_grid(lo: float, hi: float, lam: np.ndarray):
     edges = np.full((lam.shape[0], n_edges), hi)
     for d, e in enumerate(all_edges):
         edges[d, :e.size] = e
-    x, wq = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    x, wq = _gauss_legendre(GAUSS_POINTS)
     a, b = edges[:, :-1, None], edges[:, 1:, None]
     nodes = 0.5 * (a + b) + 0.5 * (b - a) * x
     weights = 0.5 * (b - a) * wq
     return nodes.reshape(lam.shape[0], -1), weights.reshape(lam.shape[0], -1)
 
+
+@functools.lru_cache(maxsize=8)
+def _gauss_legendre(n: int):
+    """numpy's Gauss-Legendre rule of n points, computed once per n (it solves an eigenproblem,
+    a few per cent of an evaluation in a design search); read-only arrays, since they are shared."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
 
 
 def _band(sc: Scenario):
