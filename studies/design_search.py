@@ -2,13 +2,18 @@
 
     python -m studies.design_search --agents cma random --budget 60 --out out/design_search
     python -m studies.design_search --agents ppo --budget 400      # needs stable-baselines3
+    python -m studies.design_search --agents cma random ppo --quick   # a check run (QUICK)
 
 Every agent sees the same irregularity realisation (common random numbers) and spends
 ``--budget`` simulations. Each design is scored by the env's reward (minus the weighted sum of
 normalised RMS, Table 1 = -(w1 + w2 + w3)). Besides the agents, a one-at-a-time sweep of each
 action parameter (``--sweep-points`` per parameter, the others at Table 1) gives the best point
 of the parameter sweep for comparison. Writes results.json, summary.md and convergence.png.
-With ``--workers > 1`` batches of designs run in an AsyncVectorEnv (SAME_STEP autoreset).
+With ``--workers > 1`` batches of designs run in an AsyncVectorEnv (SAME_STEP autoreset), and the
+stable-baselines3 agents (ppo, sac) train on a SubprocVecEnv of that many envs. Every agent
+spends exactly ``--budget`` simulations: a batch that does not fill the vector env runs its
+rest in the main process, and the SB3 agents stop at the budget, inside a rollout if need be.
+``--quick`` is a check run (QUICK: spectral engine, 40 evaluations, 3 sweep points).
 """
 from __future__ import annotations
 
@@ -17,10 +22,12 @@ import json
 import os
 import sys
 
+import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
 from envs.motor_suspension import MotorSuspensionEnv
+from studies.report import parse_with_quick
 
 TABLE1 = {"Km1": 1e6, "Km2": 1e6, "Cm1": 100.0, "Cm2": 100.0}
 
@@ -34,7 +41,6 @@ class Objective:
         self.env.reset(options={"irregularity_seed": seed})
         self.venv = None
         if workers > 1:
-            import gymnasium as gym
             self.venv = gym.vector.AsyncVectorEnv(
                 [lambda: MotorSuspensionEnv(**env_kwargs) for _ in range(workers)],
                 autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
@@ -46,21 +52,25 @@ class Objective:
         actions = np.atleast_2d(np.asarray(actions, dtype=np.float32))
         out = []
         if self.venv is None:
-            for a in actions:
-                self.env.reset(options={"irregularity_seed": self.seed})   # one design an episode
-                _, reward, _, _, info = self.env.step(a)
-                out.append(self._record(a, reward, info))
+            out = [self._single(a) for a in actions]
         else:
             n = self.venv.num_envs
-            for i in range(0, len(actions), n):
-                chunk = actions[i:i + n]
-                pad = np.vstack([chunk, np.zeros((n - len(chunk), chunk.shape[1]), np.float32)])
-                _, rewards, _, _, infos = self.venv.step(pad)
+            full = len(actions) - len(actions) % n
+            for i in range(0, full, n):
+                _, rewards, _, _, infos = self.venv.step(actions[i:i + n])
                 finals = infos.get("final_info", infos)
-                for j, a in enumerate(chunk):
-                    info = _unbatch(finals, j)
-                    out.append(self._record(a, float(rewards[j]), info))
+                for j, a in enumerate(actions[i:i + n]):
+                    out.append(self._record(a, float(rewards[j]), _unbatch(finals, j)))
+            # the rest of a batch that does not fill the vector env runs here: a vector env
+            # steps every sub-env, and padding them would simulate designs beyond the budget
+            for a in actions[full:]:
+                out.append(self._single(a))
         return out
+
+    def _single(self, action) -> float:
+        self.env.reset(options={"irregularity_seed": self.seed})   # one design an episode
+        _, reward, _, _, info = self.env.step(action)
+        return self._record(action, reward, info)
 
     def _record(self, action, reward, info) -> float:
         self.history.append({"action": [float(x) for x in action], "design": info.get("design"),
@@ -111,29 +121,93 @@ def run_random(obj: Objective, budget: int, seed: int, bar) -> None:
         bar.update(n)
 
 
-def run_sb3(obj: Objective, budget: int, seed: int, bar, algo: str) -> None:
+class FixedRealisation(gym.Wrapper):
+    """One design an episode on the search's realisation. ``skip_next()`` makes the next step a
+    placeholder that simulates nothing (reward 0, truncated, ``info["skipped"]``): a vector env
+    steps every sub-env, and the last step of a budget that does not fill it must not simulate
+    more designs than the budget. Training stops at that step (BudgetStop), so no placeholder
+    reaches a gradient update."""
+
+    def __init__(self, env, seed: int):
+        super().__init__(env)
+        self.seed, self._skip, self._obs = int(seed), False, None
+
+    def reset(self, *, seed=None, options=None):
+        self._obs, info = self.env.reset(seed=seed, options={"irregularity_seed": self.seed})
+        return self._obs, info
+
+    def skip_next(self) -> None:
+        self._skip = True
+
+    def step(self, action):
+        if self._skip:
+            self._skip = False
+            return self._obs.copy(), 0.0, False, True, {"skipped": True}
+        return self.env.step(action)
+
+
+def budget_vec_env(env_kwargs: dict, seed: int, workers: int, budget: int, record, bar):
+    """The stable-baselines3 VecEnv of the SB3 agents: SubprocVecEnv of ``workers`` envs
+    (DummyVecEnv for one), each a FixedRealisation, that records every evaluation in the main
+    process and never simulates more than ``budget`` designs."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnvWrapper
+
+    def make():
+        return FixedRealisation(MotorSuspensionEnv(**env_kwargs), seed)
+
+    class Budgeted(VecEnvWrapper):
+        def __init__(self, venv):
+            super().__init__(venv)
+            self.used = 0
+
+        def reset(self):
+            return self.venv.reset()
+
+        def step_async(self, actions):
+            room = budget - self.used
+            if room < self.num_envs:
+                self.venv.env_method("skip_next", indices=list(range(max(room, 0), self.num_envs)))
+            self._actions = np.asarray(actions)
+            self.venv.step_async(actions)
+
+        def step_wait(self):
+            obs, rewards, dones, infos = self.venv.step_wait()
+            for a, r, info in zip(self._actions, rewards, infos):
+                if not info.get("skipped"):
+                    record(a, float(r), info)
+                    self.used += 1
+                    bar.update(1)
+            return obs, rewards, dones, infos
+
+    cls = SubprocVecEnv if workers > 1 else DummyVecEnv
+    return Budgeted(cls([make] * workers))
+
+
+def run_sb3(obj: Objective, budget: int, seed: int, bar, algo: str, workers: int = 1) -> dict:
+    """PPO or SAC for exactly ``budget`` evaluations, on ``workers`` parallel envs. Returns
+    what it ran on (the vector env's class and size)."""
     try:
         import stable_baselines3 as sb3
+        from stable_baselines3.common.callbacks import BaseCallback
     except ImportError:
         raise SystemExit("the ppo/sac agents need stable-baselines3: pip install '.[rl]'") from None
-    import gymnasium as gym
+    venv = budget_vec_env(obj.env_kwargs, obj.seed, workers, budget, obj._record, bar)
 
-    class Logged(gym.Wrapper):
-        def step(self, action):
-            out = self.env.step(action)
-            obj._record(np.asarray(action), out[1], out[4])
-            bar.update(1)
-            return out
+    class BudgetStop(BaseCallback):
+        # SB3 collects whole rollouts (PPO: n_steps per env); stopping here ends learn() before
+        # the unfinished rollout is used, so the agent spends the budget and not a rollout more
+        def _on_step(self) -> bool:
+            return venv.used < budget
 
-        def reset(self, **kw):
-            return self.env.reset(options={"irregularity_seed": obj.seed})
-
-    env = Logged(MotorSuspensionEnv(**obj.env_kwargs))
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
-    kw = {"n_steps": max(8, min(64, budget // 4)), "batch_size": 8} if algo == "ppo" else \
+    kw = {"n_steps": max(8, min(64, budget // (4 * workers))), "batch_size": 8} if algo == "ppo" else \
         {"learning_starts": max(4, budget // 10), "batch_size": 16}
-    model = cls("MlpPolicy", env, seed=seed, verbose=0, **kw)
-    model.learn(total_timesteps=budget)
+    try:
+        model = cls("MlpPolicy", venv, seed=seed, verbose=0, **kw)
+        model.learn(total_timesteps=budget, callback=BudgetStop())
+        return {"vector_env": type(venv.venv).__name__, "envs": venv.num_envs}
+    finally:
+        venv.close()
 
 
 def sweep_best(obj: Objective, points: int, bar=None) -> dict:
@@ -175,13 +249,15 @@ def search(agents, budget: int, env_kwargs: dict, seed: int = 0, workers: int = 
                 results["sweep_best"] = sweep_best(obj, sweep_points, bar)
         for agent in agents:
             obj.history = []
+            ran_on = {"vector_env": "AsyncVectorEnv" if obj.venv else None,
+                      "envs": obj.venv.num_envs if obj.venv else 1}
             with tqdm(total=budget, desc=agent, file=sys.stderr, disable=not progress) as bar:
                 if agent == "cma":
                     run_cma(obj, budget, seed, bar)
                 elif agent == "random":
                     run_random(obj, budget, seed, bar)
                 elif agent in ("ppo", "sac"):
-                    run_sb3(obj, budget, seed, bar, agent)
+                    ran_on = run_sb3(obj, budget, seed, bar, agent, workers)
                 else:
                     raise SystemExit(f"unknown agent {agent!r}: cma, random, ppo, sac")
             ok = [h for h in obj.history if h["error"] is None]
@@ -189,7 +265,7 @@ def search(agents, budget: int, env_kwargs: dict, seed: int = 0, workers: int = 
             results["agents"][agent] = {
                 "best_design": best["design"], "best_objective": best["objective"],
                 "best_sigmas": best["sigmas"], "evaluations": len(obj.history),
-                "failed": len(obj.history) - len(ok),
+                "failed": len(obj.history) - len(ok), **ran_on,
                 "curve": np.minimum.accumulate([h["objective"] if h["error"] is None else np.inf
                                                 for h in obj.history]).tolist(),
                 "history": obj.history}
@@ -238,6 +314,7 @@ def write_outputs(results: dict, out: str) -> None:
 
 
 AGENTS = ("cma", "random", "ppo", "sac")
+QUICK = {"budget": 40, "engine": "spectral", "sweep_points": 3}
 
 
 def main(argv=None):
@@ -264,7 +341,7 @@ def main(argv=None):
     ap.add_argument("--preset", default=None, help="base vehicle (a preset of `mbs params`)")
     ap.add_argument("--params", action="append", default=[], metavar="FILE",
                     help="parameter file(s) for the base vehicle (as `mbs simulate --params`)")
-    args = ap.parse_args(argv)
+    args = parse_with_quick(ap, argv, QUICK)
     # everything is checked before any simulation
     if args.budget < 1:
         ap.error(f"--budget must be at least 1, got {args.budget}")

@@ -1,10 +1,14 @@
-"""Tables the studies write next to their plots (a helper module of the studies, not a study).
+"""Tables the studies write next to their plots, the conditions their wall times were measured
+under, and their ``--quick`` option (a helper module of the studies, not a study).
 
 The studies are run as ``python -m studies.<name> --help``: convergence, design_search,
 flexible_carbody, multifidelity_search, rail_dip_p2, reproduce_paper, spectral_validation,
 speed_scheduled_rl, sweep, wheel_flat_impact.
 """
 from __future__ import annotations
+
+import os
+import platform
 
 
 def markdown_table(rows: list[dict], keys: list[str], digits: int = 4) -> str:
@@ -15,6 +19,24 @@ def markdown_table(rows: list[dict], keys: list[str], digits: int = 4) -> str:
         out.append("| " + " | ".join(f"{r[k]:.{digits}g}" if isinstance(r[k], float) else str(r[k])
                                      for k in keys) + " |")
     return "\n".join(out) + "\n"
+
+
+def machine() -> str:
+    """The conditions a wall time was measured under: the cores and the load average (1 min)
+    when it is read, which says how much other work shared them."""
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return f"{os.cpu_count()} cores ({platform.machine()}), load average {load:.1f}"
+
+
+def parse_with_quick(ap, argv, quick: dict):
+    """``ap.parse_args(argv)`` with a ``--quick`` flag that makes ``quick`` ({dest: value}) the
+    defaults: a check run of the whole study, in which options given explicitly still apply."""
+    ap.add_argument("--quick", action="store_true",
+                    help="check run: the defaults become " + ", ".join(f"{k}={v}" for k, v in quick.items())
+                    + " (options given explicitly still apply)")
+    if ap.parse_known_args(argv)[0].quick:
+        ap.set_defaults(**quick)
+    return ap.parse_args(argv)
 
 
 if __name__ == "__main__":

@@ -2,18 +2,22 @@
 
     python -m studies.speed_scheduled_rl --out out/speed_rl [--steps 100000] [--algo ppo]
         [--speeds 200 350] [--speed-step 25] [--cma-budget 1500]
+    python -m studies.speed_scheduled_rl --out out/speed_rl --quick     # a check run
 
 A stable-baselines3 agent (the ``rl`` extra) is trained on the contextual MotorSuspension-v0
 (spectral engine, noise-free; ``speed_range`` draws each episode's speed, which the agent sees in
 its observation) for ``--steps`` one-step episodes: it learns a design as a function of speed.
 Its deterministic design at each speed of the grid is then scored and compared with CMA-ES run
 per speed on the same objective (two starts). Writes results.json, summary.md and
-schedule.png to --out. Progress on stderr.
+schedule.png to --out, with the wall times of the training and of the searches. Progress on
+stderr. ``--quick`` is a check run of the whole pipeline (QUICK: 2 048 steps, a 50 km/h grid,
+100 evaluations per speed); its numbers show that it runs, not what the agent learns.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +25,11 @@ from tqdm import tqdm
 
 from envs.motor_suspension import MotorSuspensionEnv
 from studies.multifidelity_search import SYMBOLS, cma_search
+from studies.report import machine, parse_with_quick
 from mbs import Scenario
+
+
+QUICK = {"steps": 2048, "speed_step": 50, "cma_budget": 100}
 
 
 def main(argv=None):
@@ -36,7 +44,7 @@ def main(argv=None):
                     help="grid step (km/h) of the speeds drawn in the range and searched by CMA-ES")
     ap.add_argument("--cma-budget", type=int, default=1500, help="spectral evaluations per speed")
     ap.add_argument("--seed", type=int, default=0, help="seed of the training and the searches")
-    args = ap.parse_args(argv)
+    args = parse_with_quick(ap, argv, QUICK)
     if args.steps < 64 or args.cma_budget < 1:
         ap.error("--steps must be at least 64 and --cma-budget at least 1")
     try:
@@ -62,10 +70,13 @@ def main(argv=None):
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[args.algo]
     kw = {"n_steps": 256, "batch_size": 64, "gamma": 0.0} if args.algo == "ppo" else {"gamma": 0.0}
     model = cls("MlpPolicy", env, seed=args.seed, verbose=0, **kw)
+    t0 = time.perf_counter()
     with tqdm(total=args.steps, desc=f"{args.algo} training (spectral, contextual)") as bar:
         model.learn(total_timesteps=args.steps, callback=Bar(bar))
+    train_s = time.perf_counter() - t0
 
     rows = []
+    t0 = time.perf_counter()
     for v in tqdm(env.speeds, desc="per speed: agent and CMA-ES"):
         # the training env's spectrum at every speed (the contextual mode keeps one)
         probe = MotorSuspensionEnv(engine="spectral", speed_kmh=float(v),
@@ -81,10 +92,19 @@ def main(argv=None):
         rows.append({"speed_kmh": float(v), "agent_objective": float(-r_agent),
                      "agent_design": info["design"], "cma_objective": float(S[k].sum()),
                      "cma_design": dict(zip(SYMBOLS, X[k].tolist()))})
+    search_s = time.perf_counter() - t0
     results = {"algo": args.algo, "steps": args.steps, "speeds": list(args.speeds),
-               "speed_step": args.speed_step, "cma_budget": args.cma_budget, "rows": rows}
+               "speed_step": args.speed_step, "cma_budget": args.cma_budget, "seed": args.seed,
+               "quick": args.quick, "irregularity": env.conditions.irregularity,
+               "train_wall_s": train_s, "search_wall_s": search_s, "machine": machine(),
+               "rows": rows}
     (out / "results.json").write_text(json.dumps(results, indent=1))
     lines = [f"# Speed-scheduled design: {args.algo.upper()} ({args.steps} steps) against CMA-ES per speed",
+             "", f"Contextual MotorSuspension-v0 on the spectral engine, {args.speeds[0]:g}-{args.speeds[1]:g} km/h "
+             f"every {args.speed_step:g} km/h, one spectrum for all speeds ({env.conditions.irregularity}); "
+             f"{args.algo.upper()} seed {args.seed}; CMA-ES {args.cma_budget} evaluations per speed (two starts). "
+             f"Wall time: training {train_s / 60:.1f} min, CMA-ES and scoring {search_s / 60:.1f} min, "
+             f"on {machine()}." + (" A --quick check run: the agent is barely trained." if args.quick else ""),
              "", "| speed | agent objective | CMA-ES objective | agent Km1, Km2, Cm1, Cm2 | CMA-ES Km1, Km2, Cm1, Cm2 |",
              "|---|---|---|---|---|"]
     for r in rows:

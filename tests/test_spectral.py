@@ -259,10 +259,15 @@ def test_speed_scheduled_rl_study_runs_small(tmp_path):
     pytest.importorskip("stable_baselines3")
     from studies import speed_scheduled_rl
     speed_scheduled_rl.main(["--out", str(tmp_path), "--steps", "256", "--cma-budget", "16",
-                             "--speeds", "200", "300", "--speed-step", "100"])
+                             "--speeds", "200", "300", "--speed-step", "100", "--quick"])
     res = json.loads((tmp_path / "results.json").read_text())
     assert [r["speed_kmh"] for r in res["rows"]] == [200.0, 300.0]
     assert all(r["cma_objective"] < 3.0 for r in res["rows"])
+    # --quick is recorded; the options given explicitly override its defaults
+    assert res["quick"] is True and (res["steps"], res["cma_budget"]) == (256, 16)
+    assert res["irregularity"] == "german-high" and res["train_wall_s"] > 0
+    summary = (tmp_path / "summary.md").read_text()
+    assert "Wall time: training" in summary and "cores" in summary and "--quick" in summary
 
 
 @pytest.mark.parametrize("kw", [{}, {"motor": "lumped"}, {"carbody": "flexible", "carbody_modes": 3}])
