@@ -17,12 +17,11 @@ round by round and compare the medians as a ratio.
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import sys
 import time
 
 import numpy as np
+from timing import spread
 
 from envs.motor_suspension import MotorSuspensionEnv
 
@@ -99,13 +98,8 @@ def main(argv=None):
     finally:
         for v in variants.values():
             v.close()
-    rows = {name: {"min": min(r), "median": statistics.median(r), "max": max(r), "rounds": r}
-            for name, r in rates.items()}
-    for name, r in rows.items():
+    for name, r in spread(rates, args.json).items():
         print(f"{name:8s} min {r['min']:7.1f}  median {r['median']:7.1f}  max {r['max']:7.1f} steps/s")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
 
 
 if __name__ == "__main__":

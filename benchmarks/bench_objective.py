@@ -15,11 +15,10 @@ action box, Table 1 baseline cached (as in the env). Reports min and median over
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import time
 
 import numpy as np
+from timing import spread
 
 from envs.motor_suspension import DEFAULT_BOUNDS, DesignConditions, evaluate, make_objective
 
@@ -65,14 +64,11 @@ def main(argv=None):
     for _ in range(args.rounds):
         for name, fn in variants.items():
             rates[name].append(rate(fn, designs, args.seconds))
-    rows = {name: {"min": min(r), "median": statistics.median(r), "max": max(r)} for name, r in rates.items()}
+    rows = spread(rates, args.json)
     for name, r in rows.items():
         print(f"{name:12s} min {r['min']:8.0f}  median {r['median']:8.0f}  max {r['max']:8.0f} per minute")
     r = rows["design_fast"]
     print(f"design_fast target >= 10000 per minute: {'met' if r['median'] >= 10000 else 'NOT met'} (median)")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
 
 
 if __name__ == "__main__":
