@@ -27,6 +27,7 @@ import numpy as np
 from tqdm import tqdm
 
 from envs.motor_suspension import MotorSuspensionEnv
+from studies import rl
 from studies.report import parse_with_quick
 
 TABLE1 = {"Km1": 1e6, "Km2": 1e6, "Cm1": 100.0, "Cm2": 100.0}
@@ -186,11 +187,8 @@ def budget_vec_env(env_kwargs: dict, seed: int, workers: int, budget: int, recor
 def run_sb3(obj: Objective, budget: int, seed: int, bar, algo: str, workers: int = 1) -> dict:
     """PPO or SAC for exactly ``budget`` evaluations, on ``workers`` parallel envs. Returns
     what it ran on (the vector env's class and size)."""
-    try:
-        import stable_baselines3 as sb3
-        from stable_baselines3.common.callbacks import BaseCallback
-    except ImportError:
-        raise SystemExit("the ppo/sac agents need stable-baselines3: pip install '.[rl]'") from None
+    sb3 = rl.sb3()
+    from stable_baselines3.common.callbacks import BaseCallback
     venv = budget_vec_env(obj.env_kwargs, obj.seed, workers, budget, obj._record, bar)
 
     class BudgetStop(BaseCallback):
@@ -349,9 +347,9 @@ def main(argv=None):
         ap.error("--workers must be at least 1 and --sweep-points at least 0")
     if any(a in ("ppo", "sac") for a in args.agents):
         try:
-            import stable_baselines3  # noqa: F401
-        except ImportError:
-            ap.error("the ppo/sac agents need stable-baselines3: pip install '.[rl]'")
+            rl.sb3()
+        except SystemExit as exc:
+            ap.error(f"the ppo/sac agents: {exc}")
     env_kwargs = {"speed_kmh": args.speed, "duration": args.duration, "discard": args.discard,
                   "actions": tuple(args.actions), "engine": args.engine}
     if args.preset or args.params:

@@ -3,7 +3,7 @@ under, and their ``--quick`` option (a helper module of the studies, not a study
 
 The studies are run as ``python -m studies.<name> --help``: convergence, design_search,
 flexible_carbody, multifidelity_search, rail_dip_p2, reproduce_paper, spectral_validation,
-speed_scheduled_rl, sweep, wheel_flat_impact.
+speed_scheduled_rl, sweep, wheel_flat_impact (``studies.rl`` is the other helper).
 """
 from __future__ import annotations
 

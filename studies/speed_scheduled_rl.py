@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from envs.motor_suspension import MotorSuspensionEnv
 from studies.multifidelity_search import SYMBOLS, cma_search
+from studies import rl
 from studies.report import machine, parse_with_quick
 from mbs import Scenario
 
@@ -47,11 +48,8 @@ def main(argv=None):
     args = parse_with_quick(ap, argv, QUICK)
     if args.steps < 64 or args.cma_budget < 1:
         ap.error("--steps must be at least 64 and --cma-budget at least 1")
-    try:
-        import stable_baselines3 as sb3
-        from stable_baselines3.common.callbacks import BaseCallback
-    except ImportError:
-        raise SystemExit("this study needs stable-baselines3: pip install '.[rl]'") from None
+    sb3 = rl.sb3()
+    from stable_baselines3.common.callbacks import BaseCallback
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     env = MotorSuspensionEnv(engine="spectral", speed_range=tuple(args.speeds),

@@ -102,3 +102,18 @@ def test_quick_mode_sets_defaults_that_explicit_options_override(tmp_path):
     assert res["env"]["engine"] == QUICK["engine"] == "spectral"
     assert res["agents"]["cma"]["evaluations"] == 12
     assert res["sweep_best"]["points"] == QUICK["sweep_points"] * 4
+
+
+def test_rl_studies_run_torch_on_one_thread():
+    """torch's default intra-op threads spin against the env's simulations on a shared machine
+    (PPO's updates 17-20x slower on 2 threads than on 1): the studies' SB3 runs on one."""
+    import pytest
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("stable_baselines3")
+    from studies import rl
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        assert rl.sb3().PPO is not None and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)

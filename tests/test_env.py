@@ -272,3 +272,10 @@ def test_package_version_is_read_once_per_process(monkeypatch):
         assert kernel_cache.package_version() == kernel_cache.package_version()
     finally:
         clear()
+
+
+def test_stable_baselines3_check_env_passes():
+    """The env as the SB3 agents of the studies get it (the rl extra): SB3's own checker."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+    sb3_check_env(MotorSuspensionEnv(engine="spectral"), warn=True)
