@@ -198,7 +198,9 @@ def run_sb3(obj: Objective, budget: int, seed: int, bar, algo: str, workers: int
             return venv.used < budget
 
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
-    kw = {"n_steps": max(8, min(64, budget // (4 * workers))), "batch_size": 8} if algo == "ppo" else \
+    # PPO: rollouts of about a quarter of the budget, 8-64 steps per env, a multiple of the
+    # minibatch of 8 (SB3 warns otherwise)
+    kw = {"n_steps": 8 * max(1, min(8, budget // (32 * workers))), "batch_size": 8} if algo == "ppo" else \
         {"learning_starts": max(4, budget // 10), "batch_size": 16}
     try:
         model = cls("MlpPolicy", venv, seed=seed, verbose=0, **kw)
