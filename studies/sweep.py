@@ -510,13 +510,25 @@ def _parser() -> argparse.ArgumentParser:
                     help="the values of the --param before it (SI; km/h for speed_kmh)")
     ap.add_argument("--store", required=True, help="JSON-lines store of the records")
     ap.add_argument("--speed", type=float, default=250.0, help="train speed (km/h)")
-    ap.add_argument("--duration", type=float, default=5.0, help="simulated time per case (s)")
-    ap.add_argument("--seed", type=int, default=0, help="irregularity realisation")
-    ap.add_argument("--engine", default="newmark", choices=ENGINES, help="simulation engine")
+    ap.add_argument("--duration", type=float, default=5.0,
+                    help="simulated time per case (s); shorter than simulate's 10 s: a sweep "
+                         "runs many cases")
+    ap.add_argument("--seed", type=int, default=None, help="irregularity realisation (default 0)")
+    ap.add_argument("--engine", default="newmark", choices=ENGINES,
+                    help="simulation engine; not simulate's exudyn: Newmark solves the same "
+                         "model ~25 times faster, which a sweep of many cases needs")
     # the scenario options of `mbs simulate`; left out of the cases unless given, so that the
     # keys of stores written before stay the same
+    ap.add_argument("--preset", default=None, metavar="NAME",
+                    help="base vehicle/track preset, as simulate's (default paper-2020)")
+    ap.add_argument("--params", action="append", default=[], metavar="FILE",
+                    help="parameter file(s) over the preset, as simulate's (repeatable)")
     ap.add_argument("--set", action="append", default=[], metavar="SYMBOL=VALUE",
                     help="base parameter override (repeatable), e.g. --set Mm=600")
+    ap.add_argument("--profile", default=None, metavar="FILE",
+                    help="measured track profile instead of the random one, as simulate's")
+    ap.add_argument("--profile-start", type=float, default=None, metavar="X",
+                    help="track position (m) of the profile's first sample, as simulate's")
     ap.add_argument("--dt", type=float, default=None, metavar="S",
                     help="time step (s), default 5e-4 (time-domain engines)")
     ap.add_argument("--track", choices=TRACK_OPTIONS, default=None, help="default: ballasted")
@@ -544,20 +556,38 @@ def _parser() -> argparse.ArgumentParser:
 
 def base_case(args) -> dict:
     """The case every grid point starts from: the given scenario options only."""
-    from mbs import ParameterError
+    from mbs import ParameterError, Parameters
     from mbs.physics.parameters import parse_assignments
-    base = {"speed_kmh": args.speed, "duration": args.duration, "seed": args.seed, "engine": args.engine}
+    base = {"speed_kmh": args.speed, "duration": args.duration,
+            "seed": 0 if args.seed is None else args.seed, "engine": args.engine}
+    if args.profile is not None:
+        if args.seed is not None:
+            raise ParameterError("--seed: --profile replaces the random profile, so no "
+                                 "realisation is drawn; leave it out")
+        del base["seed"]
+        base["profile"] = str(Path(args.profile).resolve())
+    elif args.profile_start is not None:
+        raise ParameterError("--profile-start: places a measured profile (--profile), and none "
+                             "is given; leave it out")
     for name in ("dt", "track", "irregularity", "irregularity_scale", "motor", "tread", "carbody",
-                 "carbody_modes", "rotor_speed", "discard"):
+                 "carbody_modes", "rotor_speed", "discard", "profile_start"):
         if getattr(args, name) is not None:
             base[name] = getattr(args, name)
     if args.wavelengths is not None:
         base["wavelengths"] = list(args.wavelengths)
     if args.carbody_modes is not None and args.carbody != "flexible":
         raise ParameterError("--carbody-modes applies to --carbody flexible only")
+    if args.preset is not None or args.params:
+        # the preset and files as the values they give, so that each stored case says its
+        # vehicle in full (and a file edited later does not change what a resumed case ran)
+        from mbs.physics.paramfiles import load
+        defaults = Parameters().as_dict()
+        given = load(args.preset, args.params, warn=False).params.as_dict()
+        base["params"] = {k: v for k, v in given.items() if v != defaults[k]}
     if args.set:
         try:
-            base["params"] = {k: float(v) for k, v in parse_assignments(args.set).items()}
+            base.setdefault("params", {}).update(
+                {k: float(v) for k, v in parse_assignments(args.set).items()})
         except ValueError as exc:               # ParameterError, or a value that is no number
             raise ParameterError(f"--set: {exc}") from None
     return base

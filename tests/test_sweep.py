@@ -136,3 +136,28 @@ def test_bad_sweep_values_exit_2_and_big_grids_or_fractional_integers_are_refuse
         err = capsys.readouterr().err                # in-process: an exception fails the test
         assert fragment in err and len(err.strip().splitlines()) == 1, (argv, err)
     assert not (tmp_path / "s.jsonl").exists()
+
+
+def test_sweep_takes_presets_files_and_profiles_as_simulate_does(tmp_path, capsys):
+    """--preset, --params and --profile (issue 27, item 9): each stored case holds the vehicle
+    they give in full and the profile's path; what a run would ignore is refused."""
+    from studies.sweep import main
+    mine = tmp_path / "mine.toml"
+    mine.write_text("Km2 = 3e6\n")
+    prof = tmp_path / "p.csv"
+    prof.write_text("x,z\n" + "".join(f"{-30 + 0.25 * i},{1e-3 * ((i % 40) - 20) / 20}\n"
+                                      for i in range(2000)))
+    store = tmp_path / "s.jsonl"
+    assert main(["--param", "Km1", "--values", "1e6", "2e6", "--store", str(store),
+                 "--duration", "0.2", "--preset", "ice3-coach", "--params", str(mine),
+                 "--profile", str(prof)]) == 0
+    recs = list(load_store(store).values())
+    assert len(recs) == 2 and all("metrics" in r for r in recs)
+    for r in recs:
+        case = r["case"]
+        assert case["params"]["Km2"] == 3e6 and case["params"]["Mc"] == 47800.0 / 2
+        assert case["profile"] == str(prof.resolve()) and "seed" not in case
+    capsys.readouterr()
+    assert main(["--param", "Km1", "--values", "1e6", "--store", str(tmp_path / "t.jsonl"),
+                 "--profile", str(prof), "--seed", "3"]) == 2
+    assert "--seed" in capsys.readouterr().err
