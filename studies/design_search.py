@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from envs.motor_suspension import MotorSuspensionEnv
+from envs.motor_suspension import MotorSuspensionEnv, on_bound
 from studies import rl
 from studies.report import parse_with_quick
 
@@ -278,12 +278,29 @@ def write_outputs(results: dict, out: str) -> None:
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "results.json"), "w") as f:
         json.dump(results, f, indent=1, default=float)
-    lines = ["| design | objective | sigma1 | sigma2 | sigma3 | Km1 | Km2 | Cm1 | Cm2 |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    cond = results.get("conditions", {})
+    bounds = cond.get("bounds", {})
+    lines = []
+    if cond:
+        lines += [f"Conditions: {cond['engine']} engine, {cond['speed_kmh']:g} km/h, "
+                  f"{cond['duration']:g} s per evaluation ({cond['discard']:g} s discarded), "
+                  f"irregularity {cond.get('irregularity') or 'the paper class for the speed'}, "
+                  f"seed {cond['seed']}; actions {', '.join(cond['actions'])} within "
+                  + ", ".join(f"{k} {lo:g}-{hi:g} {UNITS[k]}" for k, (lo, hi) in bounds.items())
+                  + f". Wall time {cond['wall_s']:.0f} s on {cond['cores']} cores "
+                  f"(load average {cond['load']:.1f} at the start).", "",
+                  "Objective: w1 sigma1 + w2 sigma2 + w3 sigma3, each sigma the RMS of a motor 1 "
+                  "output over its Table 1 value (lower is better; Table 1 = 3). A design value "
+                  "marked (lower) or (upper) sits on that bound of the search box.", ""]
+    lines += ["| design | objective | sigma1 | sigma2 | sigma3 | Km1 [N/m] | Km2 [N/m] | "
+              "Cm1 [N s/m] | Cm2 [N s/m] |",
+              "|---|---|---|---|---|---|---|---|---|"]
 
     def row(label, obj_, sig, d):
         sig = sig or (1.0, 1.0, 1.0)
-        vals = [f"{d.get(k, TABLE1[k]):.4g}" for k in ("Km1", "Km2", "Cm1", "Cm2")]
+        flags = on_bound(d, bounds) if bounds else {}
+        vals = [f"{d.get(k, TABLE1[k]):.4g}" + (f" ({flags[k]})" if k in flags else "")
+                for k in ("Km1", "Km2", "Cm1", "Cm2")]
         lines.append(f"| {label} | {obj_:.4f} | " + " | ".join(f"{s:.3f}" for s in sig) + " | " +
                      " | ".join(vals) + " |")
 
@@ -313,6 +330,7 @@ def write_outputs(results: dict, out: str) -> None:
     print("\n".join(lines))
 
 
+UNITS = {"Km1": "N/m", "Km2": "N/m", "Cm1": "N s/m", "Cm2": "N s/m"}
 AGENTS = ("cma", "random", "ppo", "sac")
 QUICK = {"budget": 40, "engine": "spectral", "sweep_points": 3}
 
@@ -357,13 +375,43 @@ def main(argv=None):
     if args.preset or args.params:
         env_kwargs.update(preset=args.preset, params_file=tuple(args.params))
     try:
-        MotorSuspensionEnv(**env_kwargs)           # validates speed, duration, actions, bounds
+        env = MotorSuspensionEnv(**env_kwargs)     # validates speed, duration, actions, bounds
     except Exception as exc:                     # ParameterError and friends: one clear line
         ap.error(str(exc))
+    n_evals = 1 + args.sweep_points * len(env.actions) + len(args.agents) * args.budget
+    per_eval = time_one_evaluation(env)
+    parallel = max(1, min(args.workers or 1, os.cpu_count() or 1))
     print(f"design search: {', '.join(args.agents)}, {args.budget} evaluations each on {args.engine}; "
-          "first the Table 1 baseline and the one-at-a-time sweep", file=sys.stderr, flush=True)
+          "first the Table 1 baseline and the one-at-a-time sweep. One evaluation took "
+          f"{per_eval:.3g} s here, so the {n_evals} evaluations take about "
+          f"{_minutes(n_evals * per_eval / parallel)} on {parallel} worker(s) (RL agents add "
+          "their training)", file=sys.stderr, flush=True)
+    import time
+    started, load = time.perf_counter(), os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     res = search(args.agents, args.budget, env_kwargs, args.seed, args.workers, args.sweep_points)
+    # what the summary states besides res["env"] (the env's kwargs): the resolved conditions
+    res["conditions"] = {**{k: v for k, v in env_kwargs.items() if k != "actions"},
+                         "actions": list(env.actions), "irregularity": env.conditions.irregularity,
+                         "bounds": {k: list(env.bounds[k]) for k in env.actions},
+                         "seed": args.seed, "wall_s": time.perf_counter() - started,
+                         "cores": os.cpu_count(), "load": load}
     write_outputs(res, args.out)
+
+
+def time_one_evaluation(env) -> float:
+    """Wall time (s) of one evaluation of the Table 1 design (a warm one, after a first)."""
+    import time
+    action = env.action_of({k: TABLE1[k] for k in env.actions})
+    env.reset(seed=0)
+    env.step(action)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    env.step(action)
+    return time.perf_counter() - t0
+
+
+def _minutes(seconds: float) -> str:
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
 
 if __name__ == "__main__":

@@ -83,7 +83,7 @@ def test_sb3_agents_run_on_subprocess_vector_env_with_workers():
     assert len({h["design"]["Km1"] for h in ppo["history"]}) > 1     # a policy that explores
 
 
-def test_quick_mode_sets_defaults_that_explicit_options_override(tmp_path):
+def test_quick_mode_sets_defaults_that_explicit_options_override(tmp_path, capsys):
     import argparse
     from studies.design_search import QUICK, main
     from studies.report import parse_with_quick
@@ -98,10 +98,15 @@ def test_quick_mode_sets_defaults_that_explicit_options_override(tmp_path):
     assert vars(parse_with_quick(parser(), ["--quick"], {"budget": 4})) == {"budget": 4, "engine": "exudyn", "quick": True}
     assert parse_with_quick(parser(), ["--quick", "--budget", "7"], {"budget": 4}).budget == 7
     main(["--quick", "--agents", "cma", "--budget", "12", "--out", str(tmp_path)])
+    # the summary states its conditions, units and bound flags (issue 27, item 9)
+    summary = (tmp_path / "summary.md").read_text()
+    assert "Conditions: spectral engine, 250 km/h" in summary and "Wall time" in summary
+    assert "Km1 [N/m]" in summary and "Cm2 [N s/m]" in summary and "(lower) or (upper)" in summary
     res = json.loads((tmp_path / "results.json").read_text())
     assert res["env"]["engine"] == QUICK["engine"] == "spectral"
     assert res["agents"]["cma"]["evaluations"] == 12
     assert res["sweep_best"]["points"] == QUICK["sweep_points"] * 4
+    assert "One evaluation took" in capsys.readouterr().err          # the time estimate
 
 
 def test_rl_studies_run_torch_on_one_thread():
