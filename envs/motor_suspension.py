@@ -51,6 +51,10 @@ Reset
     ``reset(seed=...)`` seeds the env and draws the irregularity realisation from it.
     ``common_random_numbers=True`` keeps the first realisation for every later episode, so that
     designs are compared on the same track; ``options={"irregularity_seed": k}`` sets it directly.
+    ``options={"speed_kmh": v, "irregularity": cls}`` sets the episode's context (either or both)
+    instead of the drawn one, so that a contextual policy can be evaluated at a chosen speed or
+    track class; the observation then names that context. Refused (ParameterError) outside what
+    a Scenario takes (0-600 km/h, the spectra of ``mbs simulate --irregularity``).
 
 Vector envs
     Episodes are one step long, so use ``gymnasium.vector.AsyncVectorEnv(...,
@@ -75,9 +79,11 @@ Other kwargs: ``speed_kmh``, ``irregularity`` (German or FRA class, or none),
 parameter file or a list of them, as ``--params``) set the base vehicle; ``params`` overrides
 them and the reward's reference design is that base vehicle.
 ``evaluate(params, ...)`` beside the env gives the same objective to optimisers that do not
-speak Gymnasium. ``all_metrics=False`` (env kwarg and ``evaluate``) computes, on the spectral
-engine, only the keys the objective and constraints need (and the three sigmas): ``metrics``
-then holds those keys only, and an evaluation is several times faster.
+speak Gymnasium. By default (``all_metrics=False``, env kwarg and ``evaluate``) the spectral
+engine computes only the keys the objective and constraints need (and the three sigmas):
+``metrics`` holds those keys, ``info["all_metrics"]`` says so, and an evaluation is about 1.5 x
+faster than with ``all_metrics=True``, which computes every output. The time-domain engines
+always report every output.
 """
 from __future__ import annotations
 
@@ -198,6 +204,20 @@ def baseline_metrics(conditions: DesignConditions, seed: int) -> dict:
     return _BASELINES[key]
 
 
+_FAST_BASELINES: dict = {}
+
+
+def _fast_baseline(conditions: DesignConditions, seed: int, keys: tuple) -> dict:
+    """``keys`` of the Table 1 design by the spectral batch path (cached as baseline_metrics)."""
+    key = (baseline_key(conditions, seed), keys)
+    if key not in _FAST_BASELINES:
+        _FAST_BASELINES[key] = _fast_spectral_metrics(conditions, conditions.scenario({}, seed),
+                                                      keys)[0]
+        while len(_FAST_BASELINES) > BASELINES_KEPT:
+            del _FAST_BASELINES[next(iter(_FAST_BASELINES))]
+    return _FAST_BASELINES[key]
+
+
 @functools.lru_cache(maxsize=64)
 def _band_rms_mm(spectrum: str, wavelengths: tuple) -> float:
     return 0.0 if spectrum == "none" else 1e3 * band_rms(spectrum, wavelengths)
@@ -239,6 +259,7 @@ def _fast_spectral_metrics(cond: DesignConditions, sc: Scenario, keys):
     warnings), or None where the batch path does not give them (comfort indices). The warnings
     are the spectral engine's own (contact-loss probability, discretisation), as in solve()."""
     from mbs.physics.discretisation import discretisation_warnings
+    from mbs.physics.parameters import plausibility_warnings
     from mbs.engines import spectral
     from mbs.engines.spectral.api import contact_loss_probability, validity_warnings
     if any(k.endswith(("_sperling_z", "_iso2631_z")) or k == "static_wheel_load" for k in keys):
@@ -257,16 +278,19 @@ def _fast_spectral_metrics(cond: DesignConditions, sc: Scenario, keys):
                                       **{f"wheel{i}_contact_loss_probability":
                                          float(contact_loss_probability(P0, m[f"wheel{i}_force_std"]))
                                          for i in range(1, 5)}})
-    return m, list(warnings) + list(discretisation_warnings(sc, "spectral"))
+    return m, (list(warnings) + list(discretisation_warnings(sc, "spectral"))
+               + plausibility_warnings(sc.params))
 
 
 def evaluate(design: dict, seed: int = 0, weights=None,
              conditions: DesignConditions | None = None, objective=None, constraints=None,
-             constraint_penalty: float = DEFAULT_PENALTY, all_metrics: bool = True,
+             constraint_penalty: float = DEFAULT_PENALTY, all_metrics: bool = False,
              **condition_kwargs) -> Evaluation:
     """Objective (lower is better) of a design {"Km1": ..., ...}: by default the paper's
     s1 + s2 + s3 (``weights`` scale them), or ``objective={key: weight}`` with ``constraints``
-    (envs.objective; an Objective from ``make_objective`` skips the parsing).
+    (envs.objective; an Objective from ``make_objective`` skips the parsing). ``all_metrics``:
+    every output in ``metrics`` (True), or, on the spectral engine, only what the objective and
+    constraints need (False, the default; the time-domain engines give every output anyway).
 
     ``seed`` is the irregularity realisation itself, which the env reports as
     ``info["irregularity_seed"]``: it is not the seed given to ``env.reset`` (the env draws its
@@ -280,9 +304,13 @@ def evaluate(design: dict, seed: int = 0, weights=None,
         sc = cond.scenario(design, seed)
         m = None
         if not all_metrics and cond.engine == "spectral":
-            fast = _fast_spectral_metrics(cond, sc, list(dict.fromkeys(list(SIGMA_METRICS) + obj.keys)))
+            keys = tuple(dict.fromkeys(list(SIGMA_METRICS) + obj.keys))
+            fast = _fast_spectral_metrics(cond, sc, keys)
             if fast is not None:
                 m, warnings = fast
+                # the reference values of these keys by the same path: Table 1 then scores
+                # exactly its weights and sits exactly on a limit of 1 x Table 1
+                base = {**base, **_fast_baseline(cond, seed, keys)}
         if m is None:
             res = simulate(sc, engine=cond.engine, progress=False)
             m, warnings = res.metrics(), getattr(res, "warnings", ())
@@ -335,7 +363,7 @@ class MotorSuspensionEnv(gym.Env):
                  common_random_numbers: bool = False, failure_penalty: float = -100.0,
                  params: dict | None = None, speed_range=None, speed_step: float = 10.0,
                  objective: dict | None = None, constraints: dict | None = None,
-                 constraint_penalty: float = DEFAULT_PENALTY, all_metrics: bool = True,
+                 constraint_penalty: float = DEFAULT_PENALTY, all_metrics: bool = False,
                  preset: str | None = None, params_file=None, **condition_kwargs):
         super().__init__()
         if preset is not None or params_file is not None:
@@ -447,6 +475,19 @@ class MotorSuspensionEnv(gym.Env):
         if self.speeds is not None:
             speed = float(self.np_random.choice(self.speeds))
             self._set_episode_conditions(dataclasses.replace(self.conditions, speed_kmh=speed))
+        context = {k: options[k] for k in ("speed_kmh", "irregularity") if k in options}
+        if context:
+            if "speed_kmh" in context:
+                v = context["speed_kmh"]
+                if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                    raise ParameterError(f"options['speed_kmh'] must be a number in [0, 600] km/h, "
+                                         f"got {v!r}")
+                context["speed_kmh"] = float(v)
+            chosen = dataclasses.replace(self._episode, **context)
+            chosen.scenario({}, 0)          # the Scenario's own checks, one clear line each
+            self._set_episode_conditions(chosen)
+        elif self.speeds is None:
+            self._set_episode_conditions(self.conditions)
         if "irregularity_seed" in options:
             k = options["irregularity_seed"]
             if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
@@ -477,6 +518,7 @@ class MotorSuspensionEnv(gym.Env):
             return self._obs.copy(), self.failure_penalty, False, True, info
         info.update(noise_free=self._episode.engine == "spectral",
                     sigmas=ev.sigmas, objective=ev.objective, metrics=ev.metrics,
+                    all_metrics=self.all_metrics or self._episode.engine != "spectral",
                     baseline=dict(ev.baseline), params={**dict(self._episode.params), **design},
                     objective_terms=ev.terms, constraints=ev.constraints, penalty=ev.penalty,
                     feasible=ev.feasible, on_bound=on_bound(design, self.bounds),

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import envs
 from envs.motor_suspension import DesignConditions, MotorSuspensionEnv, evaluate
-from mbs import Parameters, Scenario, simulate
+from mbs import ParameterError, Parameters, Scenario, simulate
 
 FAST = dict(duration=0.3, discard=0.05, engine="newmark")
 
@@ -174,14 +174,14 @@ def test_env_conditions_beyond_the_paper():
     conditions: the observation's track quality follows the spectrum and the scale, and the
     objective is finite (spectral engine: fast, noise-free)."""
     from mbs.excitation.irregularity import band_rms
-    env = gym.make("MotorSuspension-v0", engine="spectral", irregularity="fra-5",
+    env = gym.make("MotorSuspension-v0", engine="spectral", irregularity="fra-5", all_metrics=True,
                    irregularity_scale=0.5, carbody="flexible", wheel_polygons=((1, 20, 3e-5),))
     obs, _ = env.reset(seed=0)
     assert obs[1] == pytest.approx(0.5e3 * band_rms("fra-5", (1.0, 80.0)), rel=1e-6)
     assert env.observation_space.contains(obs)
     _, reward, terminated, _, info = env.step(np.zeros(4, dtype=np.float32))
     assert terminated and np.isfinite(reward)
-    rigid = gym.make("MotorSuspension-v0", engine="spectral", irregularity="fra-5",
+    rigid = gym.make("MotorSuspension-v0", engine="spectral", irregularity="fra-5", all_metrics=True,
                      irregularity_scale=0.5, wheel_polygons=((1, 20, 3e-5),))
     rigid.reset(seed=0)
     info_rigid = rigid.step(np.zeros(4, dtype=np.float32))[4]
@@ -298,3 +298,38 @@ def test_stable_baselines3_check_env_passes():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
     sb3_check_env(MotorSuspensionEnv(engine="spectral"), warn=True)
+
+
+def test_spectral_env_computes_what_its_objective_needs_by_default():
+    """The default info holds the objective's keys and says so; all_metrics=True gives every
+    output with the same objective (issue 30, item 1)."""
+    action = np.array([0.3, -0.2, 0.5, -0.7], dtype=np.float32)
+    infos = {}
+    for flag in (False, True):
+        env = MotorSuspensionEnv(engine="spectral", **({"all_metrics": True} if flag else {}))
+        env.reset(seed=0)
+        infos[flag] = env.step(action)[4]
+    slim, full = infos[False], infos[True]
+    assert slim["all_metrics"] is False and full["all_metrics"] is True
+    assert set(slim["metrics"]) < set(full["metrics"]) and len(slim["metrics"]) < 10
+    assert slim["objective"] == pytest.approx(full["objective"], rel=1e-9)
+
+
+def test_context_can_be_chosen_at_reset():
+    """reset(options={"speed_kmh": v, "irregularity": cls}) evaluates a policy at a chosen
+    context (issue 31, item 5): the observation and the reward are those of the fixed-condition
+    env at that context; bad values are one clear error; the next plain reset draws again."""
+    action = np.array([0.1, 0.2, -0.3, 0.4], dtype=np.float32)
+    env = MotorSuspensionEnv(engine="spectral", speed_range=(200.0, 300.0))
+    obs, _ = env.reset(seed=1, options={"speed_kmh": 280.0, "irregularity": "fra-6"})
+    reward, info = env.step(action)[1::3]
+    fixed = MotorSuspensionEnv(engine="spectral", speed_kmh=280.0, irregularity="fra-6")
+    obs_f, _ = fixed.reset(seed=1)
+    assert np.array_equal(obs, obs_f) and info["speed_kmh"] == 280.0
+    assert reward == pytest.approx(fixed.step(action)[1], rel=1e-12)
+    with pytest.raises(ParameterError, match="speed_kmh"):
+        env.reset(options={"speed_kmh": "fast"})
+    with pytest.raises(ParameterError, match="irregularity"):
+        env.reset(options={"irregularity": "bumpy"})
+    speeds = {env.reset()[0][0] for _ in range(12)}
+    assert len(speeds) > 1                                  # drawn again

@@ -98,7 +98,7 @@ def test_fast_spectral_path_gives_the_same_numbers():
     kw = dict(conditions=SPECTRAL, objective={"motor1_pitch_acc_rms": 1.0, "motor2_km2_force_del_m3": 1.0,
                                               "frame2_motor3_km1_z_acc_rms": 1.0},
               constraints={"motor1_km2_static_sag": "2 mm"})
-    full, fast = evaluate(design, **kw), evaluate(design, all_metrics=False, **kw)
+    full, fast = evaluate(design, all_metrics=True, **kw), evaluate(design, **kw)   # fast: the default
     assert fast.objective == pytest.approx(full.objective, rel=1e-9)
     assert fast.constraints["motor1_km2_static_sag"]["value"] == pytest.approx(
         full.constraints["motor1_km2_static_sag"]["value"], rel=1e-12)
