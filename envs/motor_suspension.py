@@ -47,6 +47,22 @@ Episode end
     convention: the behaviour is undefined) and evaluates the action on the same conditions. A failed simulation gives ``truncated=True`` (not
     terminated), the finite ``failure_penalty`` as reward and the reason in ``info["error"]``.
 
+What kind of problem this is
+    A one-step (contextual) bandit: an episode is one design evaluated once, with no state to
+    plan over. A black-box optimiser is the tool for it (CMA-ES, ``studies.design_search``); an
+    RL agent here demonstrates the interface. In the speed-scheduled study (docs/speed_rl) PPO
+    after 100 000 steps sat in a corner of the box at 1.65-2.22 against CMA-ES's 1.15-1.39 at
+    every speed. Training an agent anyway, the reward spans orders of magnitude (2000 uniformly
+    random actions at 250 km/h on the spectral engine: objective median 6.8, 90th percentile
+    16.8, maximum 249, best 1.18): a log reward (``gymnasium.wrappers.TransformReward(env,
+    lambda r: -math.log(-r))``) and a smaller initial action noise (stable-baselines3
+    ``policy_kwargs=dict(log_std_init=-1)``) are the settings to try first.
+
+Render
+    ``render_mode="rgb_array"``: ``render()`` gives the side view of the last step's design (each
+    motor at its static sag on its hangers, enlarged; the drawing of ``mbs animate``), so that
+    episodes can be recorded (``gymnasium.wrappers.RecordVideo``).
+
 Reset
     ``reset(seed=...)`` seeds the env and draws the irregularity realisation from it.
     ``common_random_numbers=True`` keeps the first realisation for every later episode, so that
@@ -357,15 +373,21 @@ def evaluate_over_speeds(design: dict, speeds, seed: int = 0, weights=None,
 
 class MotorSuspensionEnv(gym.Env):
     __doc__ = __doc__
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, actions=ACTION_PARAMS, bounds: dict | None = None, weights=None,
                  common_random_numbers: bool = False, failure_penalty: float = -100.0,
                  params: dict | None = None, speed_range=None, speed_step: float = 10.0,
                  objective: dict | None = None, constraints: dict | None = None,
                  constraint_penalty: float = DEFAULT_PENALTY, all_metrics: bool = False,
-                 preset: str | None = None, params_file=None, **condition_kwargs):
+                 preset: str | None = None, params_file=None, render_mode: str | None = None,
+                 **condition_kwargs):
         super().__init__()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ParameterError(f"render_mode must be None or one of "
+                                 f"{self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self._last_render = None            # (design, objective) of the last step
         if preset is not None or params_file is not None:
             # the base vehicle from a preset and parameter files (mbs.physics.paramfiles); ``params``
             # overrides them, the actions override all
@@ -508,6 +530,7 @@ class MotorSuspensionEnv(gym.Env):
                             "call reset() first. Evaluating the action on the same conditions "
                             "and irregularity realisation.")
         self._episode_over = True
+        self._last_render = (design, None)
         info = {"design": design, "clipped": clipped, "irregularity_seed": self._irregularity_seed,
                 "speed_kmh": self._episode.speed_kmh}
         try:
@@ -523,7 +546,40 @@ class MotorSuspensionEnv(gym.Env):
                     objective_terms=ev.terms, constraints=ev.constraints, penalty=ev.penalty,
                     feasible=ev.feasible, on_bound=on_bound(design, self.bounds),
                     outside_validity=bool(ev.warnings), warnings=list(ev.warnings))
+        self._last_render = (design, ev.total)
         return self._obs.copy(), -ev.total, True, False, info
+
+    def render(self):
+        """``render_mode="rgb_array"``: the side view of the last step's design (the drawing of
+        ``mbs animate``), each motor at its static sag on its hangers Km1, Km2 relative to its
+        frame, drawn enlarged (the factor in the title), with the design and its objective. An
+        (H, W, 3) uint8 array; None in any other mode."""
+        if self.render_mode != "rgb_array":
+            return None
+        from mbs.analysis.animate import SideView, _nice
+        from mbs.analysis.motor_health import static_sag
+        from mbs.physics.vehicle import WHEEL_SIDE, body_positions
+        design, total = self._last_render or ({}, None)
+        p = Parameters().replace(**{**dict(self._episode.params), **design})
+        sag = static_sag(p)
+        names = list(body_positions(p))
+        z = dict.fromkeys(names, 0.0)
+        pitch = dict.fromkeys(names, 0.0)
+        for i in range(1, 5):                    # z - x beta at the two hanger points
+            s1, s2, side = sag[f"motor{i}_km1_static_sag"], sag[f"motor{i}_km2_static_sag"], WHEEL_SIDE[i - 1]
+            pitch[f"motor{i}"] = (s2 - s1) / (side * (p.L1 + p.L2))
+            z[f"motor{i}"] = s1 + side * p.L1 * pitch[f"motor{i}"]
+        largest = max(max(abs(v) for v in z.values()), 1e-9)
+        F = _nice(0.25 / largest)
+        what = ", ".join(f"{k} {v:.3g}" for k, v in design.items()) or "the base design"
+        view = SideView(p, names)
+        try:
+            view.draw(z, pitch, F, None, f"{what}; objective "
+                      + (f"{total:.4g}" if total is not None else "-")
+                      + f"; motor static sag on its hangers x {F:g}")
+            return view.rgb()
+        finally:
+            view.close()
 
 
 def register() -> None:

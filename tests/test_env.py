@@ -333,3 +333,33 @@ def test_context_can_be_chosen_at_reset():
         env.reset(options={"irregularity": "bumpy"})
     speeds = {env.reset()[0][0] for _ in range(12)}
     assert len(speeds) > 1                                  # drawn again
+
+
+def test_rgb_array_render_draws_the_design():
+    """render_mode="rgb_array" (issue 31, item 7): an image of the side view whose motors sit
+    lower for soft hangers; Gymnasium's checker accepts the mode; a bad mode is refused."""
+    from gymnasium.utils.env_checker import check_env
+    env = MotorSuspensionEnv(engine="spectral", render_mode="rgb_array")
+    check_env(env, skip_render_check=False)
+    env.reset(seed=0)
+    env.step(np.zeros(4, dtype=np.float32))
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[1] >= 1200
+    green = np.all(np.abs(img.astype(int) - [89, 191, 111]) < 30, axis=-1)
+    assert green.sum() > 4 * 150                            # the four motors
+    assert MotorSuspensionEnv(engine="spectral").render() is None
+    with pytest.raises(ParameterError, match="render_mode"):
+        MotorSuspensionEnv(engine="spectral", render_mode="human")
+
+
+def test_the_docstring_frames_the_env_and_its_suggested_wrapper_works():
+    """The env says it is a one-step bandit with CMA-ES as the recommended optimiser, and the
+    log reward it suggests runs as written (issue 31, item 6)."""
+    import math
+    from gymnasium.wrappers import TransformReward
+    doc = MotorSuspensionEnv.__doc__
+    assert "one-step (contextual) bandit" in doc and "CMA-ES" in doc
+    env = TransformReward(MotorSuspensionEnv(engine="spectral"), lambda r: -math.log(-r))
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(np.zeros(4, dtype=np.float32))
+    assert r == pytest.approx(-math.log(info["objective"] + info["penalty"]), rel=1e-12)

@@ -54,7 +54,7 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib import animation, patches, transforms
+    from matplotlib import animation
 
     t, sig, p = load(npz)
     if not (fps >= 1 and slowdown > 0 and length > 0):
@@ -83,69 +83,15 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
     if not np.isfinite(F) or F <= 0:
         raise ParameterError(f"exaggeration must be a positive number, got {exaggeration}")
 
-    def height(body):
-        return DRAWING_HEIGHTS[body.rstrip("0123456789")] + p.R
-
-    size = {"carbody": (p.Lcar, 1.2), "frame": (2 * p.Lt + 0.8, 0.25), "motor": (0.7, 0.45)}
-    # 1350 x 324 px: the motors (0.7 m) are about 35 px long
-    fig, ax = plt.subplots(figsize=(15, 3.6), dpi=90)
-    fig.subplots_adjust(left=0.02, right=0.84, top=0.88, bottom=0.17)
-    ax.set_xlim(-p.Lcar / 2 - 2, p.Lcar / 2 + 2)
-    ax.set_ylim(-0.6, height("carbody") + 1.0)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (m, direction of travel to the right)")
-    ax.set_yticks([])
-    boxes, wheels = {}, {}
-    colors = {"carbody": "#8cb3e6", "frame": "#e69a4d", "motor": "#4dbf66"}
-    for b in names:
-        kind = b.rstrip("0123456789")
-        if kind == "wheelset":          # light and below the motors, which hang beside them
-            wheels[b] = ax.add_patch(patches.Circle((xb[b], height(b)), p.R, fc="#c8c8c8", ec="k",
-                                                    zorder=1))
-        else:
-            w, h = size[kind]
-            boxes[b] = ax.add_patch(patches.Rectangle((-w / 2, -h / 2), w, h, fc=colors[kind],
-                                                      ec="k", alpha=0.9, zorder=3 if kind == "motor" else 2))
-    springs = []
-    for con in connectors(p):
-        if not con.name.startswith(("secondary", "primary", "motor")) or len(con.ends) != 2:
-            continue
-        (u, xu), (lo, xl) = con.ends
-        if u in names and lo in names:
-            springs.append((u, xu, lo, xl, ax.plot([], [], "k-", lw=1.0, zorder=4)[0]))
-    x_rail = np.linspace(-p.Lcar / 2 - 2, p.Lcar / 2 + 2, 300)
-    x_wheels = np.array([xb[f"wheelset{i}"] for i in range(1, 5)])
-    rail_line, = ax.plot([], [], color="0.2", lw=2)
-    title = ax.set_title("")
-    ax.legend(handles=[patches.Patch(fc=colors["carbody"], ec="k", label="car body"),
-                       patches.Patch(fc=colors["frame"], ec="k", label="bogie frames"),
-                       patches.Patch(fc=colors["motor"], ec="k", label="traction motors"),
-                       patches.Patch(fc="#c8c8c8", ec="k", label="wheelsets"),
-                       plt.Line2D([], [], color="k", lw=1.0, label="suspension elements"),
-                       plt.Line2D([], [], color="0.2", lw=2, label="rail (under the wheels)")],
-              loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
-
-    def point_y(body, x, k):
-        return height(body) - F * (z[body][k] - x * pitch[body][k])
+    view = SideView(p, names)
 
     def draw(frame):
         k = idx[frame]
-        for b, patch in boxes.items():
-            tr = (transforms.Affine2D().rotate(F * pitch[b][k])
-                  .translate(xb[b], height(b) - F * z[b][k]))
-            patch.set_transform(tr + ax.transData)
-        for b, patch in wheels.items():
-            patch.center = (xb[b], height(b) - F * z[b][k])
-        for u, xu, lo, xl, line in springs:
-            line.set_data([xb[u] + xu, xb[lo] + xl], [point_y(u, xu, k), point_y(lo, xl, k)])
-        if rail:
-            yw = np.array([-F * r[k] for r in rail])
-            rail_line.set_data(x_rail, _rail_curve(x_rail, x_wheels, yw))
-        else:
-            rail_line.set_data(x_rail, np.zeros_like(x_rail))
-        title.set_text(f"t = {t[k]:6.3f} s   displacements x {F:g}   "
-                       f"(playback {slowdown:g} x slower than real time)")
-        return list(boxes.values()) + list(wheels.values()) + [s[-1] for s in springs] + [rail_line, title]
+        yw = np.array([-F * r[k] for r in rail]) if rail else None
+        return view.draw({b: z[b][k] for b in names}, {b: pitch[b][k] for b in names}, F, yw,
+                         f"t = {t[k]:6.3f} s   displacements x {F:g}   "
+                         f"(playback {slowdown:g} x slower than real time)")
+    fig = view.fig
 
     anim = animation.FuncAnimation(fig, draw, frames=n_frames, blit=False)
     out = str(out)
@@ -166,6 +112,97 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
         if os.path.exists(tmp):
             os.remove(tmp)
     return F
+
+
+class SideView:
+    """The vehicle's side view on one matplotlib figure (1350 x 324 px): car body, frames,
+    motors, wheelsets, the suspension elements between their attachment points and the rail
+    under the wheels; ``draw`` places the bodies for one state. Used by the animation and by the
+    environment's ``rgb_array`` render."""
+
+    COLORS = {"carbody": "#8cb3e6", "frame": "#e69a4d", "motor": "#4dbf66"}
+
+    def __init__(self, p: Parameters, names):
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib import patches
+        self.p, self.names, self.xb = p, list(names), body_positions(p)
+        size = {"carbody": (p.Lcar, 1.2), "frame": (2 * p.Lt + 0.8, 0.25), "motor": (0.7, 0.45)}
+        # the motors (0.7 m) are about 35 px long
+        self.fig, ax = plt.subplots(figsize=(15, 3.6), dpi=90)
+        self.ax = ax
+        self.fig.subplots_adjust(left=0.02, right=0.84, top=0.88, bottom=0.17)
+        ax.set_xlim(-p.Lcar / 2 - 2, p.Lcar / 2 + 2)
+        ax.set_ylim(-0.6, self.height("carbody") + 1.0)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m, direction of travel to the right)")
+        ax.set_yticks([])
+        self.boxes, self.wheels = {}, {}
+        for b in self.names:
+            kind = b.rstrip("0123456789")
+            if kind == "wheelset":          # light and below the motors, which hang beside them
+                self.wheels[b] = ax.add_patch(patches.Circle((self.xb[b], self.height(b)), p.R,
+                                                             fc="#c8c8c8", ec="k", zorder=1))
+            else:
+                w, h = size[kind]
+                self.boxes[b] = ax.add_patch(patches.Rectangle(
+                    (-w / 2, -h / 2), w, h, fc=self.COLORS[kind], ec="k", alpha=0.9,
+                    zorder=3 if kind == "motor" else 2))
+        self.springs = []
+        for con in connectors(p):
+            if not con.name.startswith(("secondary", "primary", "motor")) or len(con.ends) != 2:
+                continue
+            (u, xu), (lo, xl) = con.ends
+            if u in self.names and lo in self.names:
+                self.springs.append((u, xu, lo, xl, ax.plot([], [], "k-", lw=1.0, zorder=4)[0]))
+        self.x_rail = np.linspace(-p.Lcar / 2 - 2, p.Lcar / 2 + 2, 300)
+        self.x_wheels = np.array([self.xb[f"wheelset{i}"] for i in range(1, 5)])
+        self.rail_line, = ax.plot([], [], color="0.2", lw=2)
+        self.title = ax.set_title("")
+        ax.legend(handles=[patches.Patch(fc=self.COLORS["carbody"], ec="k", label="car body"),
+                           patches.Patch(fc=self.COLORS["frame"], ec="k", label="bogie frames"),
+                           patches.Patch(fc=self.COLORS["motor"], ec="k", label="traction motors"),
+                           patches.Patch(fc="#c8c8c8", ec="k", label="wheelsets"),
+                           plt.Line2D([], [], color="k", lw=1.0, label="suspension elements"),
+                           plt.Line2D([], [], color="0.2", lw=2, label="rail (under the wheels)")],
+                  loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
+
+    def height(self, body: str) -> float:
+        return DRAWING_HEIGHTS[body.rstrip("0123456789")] + self.p.R
+
+    def draw(self, z: dict, pitch: dict, F: float, rail_y=None, title: str = ""):
+        """Place the bodies for displacements z (m, down) and pitches (rad) drawn F times;
+        rail_y: the drawn rail heights under the four wheels (None: the unloaded rail)."""
+        from matplotlib import transforms
+        ax = self.ax
+
+        def point_y(body, x):
+            return self.height(body) - F * (z[body] - x * pitch[body])
+        for b, patch in self.boxes.items():
+            tr = (transforms.Affine2D().rotate(F * pitch[b])
+                  .translate(self.xb[b], self.height(b) - F * z[b]))
+            patch.set_transform(tr + ax.transData)
+        for b, patch in self.wheels.items():
+            patch.center = (self.xb[b], self.height(b) - F * z[b])
+        for u, xu, lo, xl, line in self.springs:
+            line.set_data([self.xb[u] + xu, self.xb[lo] + xl], [point_y(u, xu), point_y(lo, xl)])
+        if rail_y is not None:
+            self.rail_line.set_data(self.x_rail, _rail_curve(self.x_rail, self.x_wheels, rail_y))
+        else:
+            self.rail_line.set_data(self.x_rail, np.zeros_like(self.x_rail))
+        self.title.set_text(title)
+        return (list(self.boxes.values()) + list(self.wheels.values())
+                + [s[-1] for s in self.springs] + [self.rail_line, self.title])
+
+    def rgb(self) -> np.ndarray:
+        """The figure as an (H, W, 3) uint8 array."""
+        self.fig.canvas.draw()
+        return np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self) -> None:
+        import matplotlib.pyplot as plt
+        plt.close(self.fig)
 
 
 def _rail_curve(x, xw, yw):
