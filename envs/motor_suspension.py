@@ -539,10 +539,15 @@ class MotorSuspensionEnv(gym.Env):
         except (SolverError, ParameterError, FloatingPointError, np.linalg.LinAlgError) as exc:
             info["error"] = f"{type(exc).__name__}: {exc}"
             return self._obs.copy(), self.failure_penalty, False, True, info
+        every = self.all_metrics or self._episode.engine != "spectral"
+        # a slim info by default (what vector envs send between processes): the reference
+        # values of the outputs it holds, not of every output
+        baseline = dict(ev.baseline) if every else {k: ev.baseline[k] for k in ev.metrics
+                                                   if k in ev.baseline}
         info.update(noise_free=self._episode.engine == "spectral",
                     sigmas=ev.sigmas, objective=ev.objective, metrics=ev.metrics,
-                    all_metrics=self.all_metrics or self._episode.engine != "spectral",
-                    baseline=dict(ev.baseline), params={**dict(self._episode.params), **design},
+                    all_metrics=every, baseline=baseline,
+                    params={**dict(self._episode.params), **design},
                     objective_terms=ev.terms, constraints=ev.constraints, penalty=ev.penalty,
                     feasible=ev.feasible, on_bound=on_bound(design, self.bounds),
                     outside_validity=bool(ev.warnings), warnings=list(ev.warnings))

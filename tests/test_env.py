@@ -312,6 +312,8 @@ def test_spectral_env_computes_what_its_objective_needs_by_default():
     slim, full = infos[False], infos[True]
     assert slim["all_metrics"] is False and full["all_metrics"] is True
     assert set(slim["metrics"]) < set(full["metrics"]) and len(slim["metrics"]) < 10
+    assert set(slim["baseline"]) == set(slim["metrics"])             # slim for vector envs
+    assert len(full["baseline"]) > 50
     assert slim["objective"] == pytest.approx(full["objective"], rel=1e-9)
 
 
