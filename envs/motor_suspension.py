@@ -211,13 +211,18 @@ def baseline_key(conditions: DesignConditions, seed: int) -> tuple:
 def baseline_metrics(conditions: DesignConditions, seed: int) -> dict:
     """Metrics of the Table 1 design (cached per ``baseline_key``, the most recent
     BASELINES_KEPT of them)."""
-    key = baseline_key(conditions, seed)
-    if key not in _BASELINES:
-        _BASELINES[key] = simulate(conditions.scenario({}, seed), engine=conditions.engine,
-                                   progress=False).metrics()
-        while len(_BASELINES) > BASELINES_KEPT:
-            del _BASELINES[next(iter(_BASELINES))]           # dicts keep insertion order
-    return _BASELINES[key]
+    return _kept(_BASELINES, baseline_key(conditions, seed),
+                 lambda: simulate(conditions.scenario({}, seed), engine=conditions.engine,
+                                  progress=False).metrics())
+
+
+def _kept(cache: dict, key, compute):
+    """cache[key], computed on first use; the most recent BASELINES_KEPT entries are kept."""
+    if key not in cache:
+        cache[key] = compute()
+        while len(cache) > BASELINES_KEPT:
+            del cache[next(iter(cache))]            # dicts keep insertion order
+    return cache[key]
 
 
 _FAST_BASELINES: dict = {}
@@ -225,13 +230,8 @@ _FAST_BASELINES: dict = {}
 
 def _fast_baseline(conditions: DesignConditions, seed: int, keys: tuple) -> dict:
     """``keys`` of the Table 1 design by the spectral batch path (cached as baseline_metrics)."""
-    key = (baseline_key(conditions, seed), keys)
-    if key not in _FAST_BASELINES:
-        _FAST_BASELINES[key] = _fast_spectral_metrics(conditions, conditions.scenario({}, seed),
-                                                      keys)[0]
-        while len(_FAST_BASELINES) > BASELINES_KEPT:
-            del _FAST_BASELINES[next(iter(_FAST_BASELINES))]
-    return _FAST_BASELINES[key]
+    return _kept(_FAST_BASELINES, (baseline_key(conditions, seed), keys),
+                 lambda: _fast_spectral_metrics(conditions, conditions.scenario({}, seed), keys)[0])
 
 
 @functools.lru_cache(maxsize=64)

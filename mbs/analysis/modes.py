@@ -40,16 +40,21 @@ def _label(names, phi, mass, overdamped: bool = False) -> str:
     if not overdamped:
         return base
     energy = mass * np.abs(phi) ** 2
-    family = {}
+    share = {}
     for i, n in enumerate(names):
-        f = coordinate_signal_name(n).rsplit("_", 1)[0].rstrip("0123456789") if n[0] != "q" else "carbody"
-        family[f] = family.get(f, 0.0) + energy[i]
-    total = sum(family.values())
-    first = base.split()[0].rstrip("s") if not base.startswith("car body") else "carbody"
-    others = [(e, f) for f, e in family.items() if f != first and e >= 0.2 * total]
+        share[_family(n)] = share.get(_family(n), 0.0) + energy[i]
+    first = _family(names[int(np.argmax(energy))])       # the body family _dominant names
+    others = [(e, f) for f, e in share.items() if f != first and e >= 0.2 * sum(share.values())]
     if not others:
         return base
     return f"{base} against {max(others)[1]}s"
+
+
+def _family(coord: str) -> str:
+    """The kind of body a coordinate belongs to: "carbody" (its bending too), "frame", ..."""
+    if coord[0] == "q":
+        return "carbody"
+    return coordinate_signal_name(coord).rsplit("_", 1)[0].rstrip("0123456789")
 
 
 def _dominant(names, phi, mass) -> str:
@@ -60,12 +65,12 @@ def _dominant(names, phi, mass) -> str:
     dof = names[k][0]                                      # 'z' bounce or 'b' pitch
     kind = "bounce" if dof == "z" else "pitch"
     body = coordinate_signal_name(names[k]).rsplit("_", 1)[0]
-    family = body.rstrip("0123456789")
+    family = _family(names[k])
     ref = phi[k]
     members = []
     for i, n in enumerate(names):
         b = coordinate_signal_name(n).rsplit("_", 1)[0]
-        if n[0] == dof and b.rstrip("0123456789") == family and energy[i] >= 0.1 * energy[k]:
+        if n[0] == dof and _family(n) == family and energy[i] >= 0.1 * energy[k]:
             members.append((b[len(family):], float(np.real(phi[i] / ref))))
     if len(members) < 2 or family == "carbody":
         return f"{body} {kind}"

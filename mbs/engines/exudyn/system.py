@@ -147,11 +147,7 @@ class ExudynSystem:
                                                  f"the last run stopped at t = {self._reached * self.scenario.dt:g} s "
                                                  f"of {n * self.scenario.dt:g} s"),
                 max(self._reached, 0) * self.scenario.dt)
-        h = self._hist
-        a = h["a"].copy()
-        a[0] = self.model.initial_vehicle_acceleration()
-        res = make_result(self.model, "exudyn", h["q"].copy(), h["v"].copy(), a, h["P"].copy(),
-                          h["zr"].copy(), self._started)
+        res = make_result(self.model, "exudyn", *self._histories(), self._started)
         res.inputs["kinematics"] = self.kinematics
         return res
 
@@ -190,8 +186,7 @@ class ExudynSystem:
             d = os.path.dirname(os.path.abspath(solution_file))
             os.makedirs(d, exist_ok=True)
             s.solution.file.name = solution_file
-            # a multiple of the step, at least one step
-            # a multiple of the step, a hair short of it: Exudyn adds the period to the time of
+            # a multiple of the step, at least one, a hair short of it: Exudyn adds the period to the time of
             # the last row, and an exact multiple misses rows by roundoff
             s.solution.file.writePeriod = max(1, round(solution_period / sc.dt)) * sc.dt * (1 - 1e-9)
             s.solution.file.writeInitialValues = True
@@ -217,8 +212,7 @@ class ExudynSystem:
         solution_period s, default 1 ms). sensors_dir: add the output sensors, written there.
         """
         from ...util.progress import PROGRESS_MIN_STEPS
-        if newton not in NEWTON_OPTIONS:
-            raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
+        _check_newton(newton)               # before any sensor is added
         if progress is None:
             progress = self.scenario.steps >= PROGRESS_MIN_STEPS
         if sensors_dir is not None:
@@ -228,15 +222,19 @@ class ExudynSystem:
 
     def run(self, newton="accelerated", progress=False, solution_file=None):
         """Integrate; returns (q, qd, qdd, P, zr) in the model's vehicle coordinates."""
+        _check_newton(newton)
         self._run_checked(newton, progress, solution_file, SOLUTION_PERIOD)
+        return self._histories()
+
+    def _histories(self):
+        """Copies of the recorded (q, qd, qdd, P, zr); the initial accelerations the model's own
+        (Exudyn's post-step call at t = 0 comes before it computes them)."""
         h = self._hist
         a = h["a"].copy()
         a[0] = self.model.initial_vehicle_acceleration()
         return h["q"].copy(), h["v"].copy(), a, h["P"].copy(), h["zr"].copy()
 
     def _run_checked(self, newton, progress, solution_file, solution_period):
-        if newton not in NEWTON_OPTIONS:
-            raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
         if newton == "accelerated":
             try:
                 return self._run(True, progress, solution_file, solution_period)
@@ -475,6 +473,11 @@ def _side_view(SC, p) -> None:
     adv.initialModelRotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]     # looking along -z
     adv.initialCenterPoint = [0.0, 1.0, 0.0]
     adv.initialZoom = 0.6 * p.Lcar
+
+
+def _check_newton(newton: str) -> None:
+    if newton not in NEWTON_OPTIONS:
+        raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
 
 
 def residual_resolution(model) -> float:
