@@ -39,3 +39,12 @@ def test_isolated_spectral_header_names_no_track():
     header = text.splitlines()[0]
     assert "isolated" in header and "ballasted" not in header and "german" not in header
     assert not any("car body" in l or "wheel" in l for l in text.splitlines()[1:])
+
+
+def test_clearance_is_shown_in_mm():
+    """The clearance in mm in the summary as in the plots (issue 27, item 8); the JSON keeps SI."""
+    from mbs import Scenario, simulate
+    res = simulate(Scenario(duration=0.2), "newmark", progress=False)
+    row = next(ln for ln in res.summary().splitlines() if "motor1 clearance" in ln)
+    assert "[mm]" in row
+    assert float(row.split()[-2]) == pytest.approx(1e3 * res.metrics()["motor1_clearance_rms"], rel=1e-3)

@@ -51,11 +51,12 @@ def _table(title: str, columns, rows) -> list[str]:
 def table(m: dict, inputs: dict, params: Parameters) -> list[str]:
     """The body of the summary from a metrics dict (keys of Result.metrics / SpectralResult.metrics)."""
     g = m.get
+    mm = lambda v: None if v is None else 1e3 * v                      # noqa: E731
     rows = []
     for i in range(1, 5):
         rows += [(f"motor{i} vertical acc [m/s2]", (g(f"motor{i}_z_acc_rms"), g(f"motor{i}_z_acc_max"))),
                  (f"motor{i} pitch acc [rad/s2]", (g(f"motor{i}_pitch_acc_rms"), g(f"motor{i}_pitch_acc_max"))),
-                 (f"motor{i} clearance zm-zw [m]", (g(f"motor{i}_clearance_rms"), None))]
+                 (f"motor{i} clearance zm-zw [mm]", (mm(g(f"motor{i}_clearance_rms")), None))]
     isolated = inputs["motor"] == "isolated"    # car body and frames at rest: no rows
     rows += [] if isolated else [
         ("car body vertical acc [m/s2]", (g("carbody_z_acc_rms"), g("carbody_z_acc_max"))),
@@ -66,7 +67,7 @@ def table(m: dict, inputs: dict, params: Parameters) -> list[str]:
     out = _table("quantity", ("RMS", "max |.|"), rows)
     wheels = not isolated and g("wheel1_force_std") is not None
     if wheels:
-        kn = lambda v: None if v is None else v / 1e3
+        kn = lambda v: None if v is None else v / 1e3                  # noqa: E731
         out += _table("wheel-rail force [kN]", ("std", "min", "max"),
                       [(f"wheel{i}", (kn(g(f"wheel{i}_force_std")), kn(g(f"wheel{i}_force_min")),
                                       kn(g(f"wheel{i}_force_max")))) for i in range(1, 5)])
