@@ -87,13 +87,16 @@ class TrackSubstructure:
             name="track", nodeNumbers=self.nodes,
             massMatrix=_triplets(exu, np.arange(n), np.arange(n), b.mass, n),
             stiffnessMatrix=_triplets(exu, *b.block_entries(b.K_blocks), n),
-            dampingMatrix=_triplets(exu, *b.block_entries(b.C_blocks), n)))
+            dampingMatrix=_triplets(exu, *b.block_entries(b.C_blocks), n),
+            jacobianUserFunction=linear_jacobian(exu, n, sparse=True)))
         if b.kw != 0.0 or b.cw != 0.0:       # the ballast shear chain's rank-2 part
             UU = b.rank2()
+            # dense: its 60 x 60 product costs less per residual than the same as triplets
             items["ballast_shear_rank2"] = mbs.AddObject(ObjectGenericODE2(
                 name="ballast_shear_rank2", nodeNumbers=[self.nodes[2]],
                 massMatrix=_triplets(exu, [], [], [], UU.shape[0]),
-                stiffnessMatrix=-b.kw * UU, dampingMatrix=-b.cw * UU))
+                stiffnessMatrix=-b.kw * UU, dampingMatrix=-b.cw * UU,
+                jacobianUserFunction=linear_jacobian(exu, UU.shape[0], sparse=False)))
         self._pos = (np.arange(self.NM),) + b.group_positions
 
     def ltg(self, mbs) -> np.ndarray:
@@ -118,6 +121,22 @@ class TrackSubstructure:
         Z = np.empty((xi.size, self.NM)) if out is None else out
         rail_modes(xi, self.trk.L, self.trk.mode_scale, Z, np.arange(self.NM))
         return Z
+
+
+def linear_jacobian(exu, n: int, sparse: bool):
+    """The jacobianUserFunction of a linear ObjectGenericODE2 (n coordinates): the Jacobian
+    beyond its own stiffness and damping matrices, which is none. Exudyn adds an object's K and
+    C to the Jacobian itself when the object has this function; without it, it differentiates
+    the object numerically (one residual per coordinate: 300 for the ballasted window, 2.3-3.8
+    ms per Jacobian instead of 0.3 ms) and fills the Jacobian with roundoff-sized entries off
+    the matrices' pattern (90 000 stored entries instead of 4 900), which made every
+    factorisation and solve dense. The zero comes in the matrices' own format (sparse triplets
+    or dense), as Exudyn requires."""
+    zero = _triplets(exu, [], [], [], n) if sparse else np.zeros((n, n))
+
+    def jacobian(mbs_, t, item, q, q_t, factor_ode2, factor_ode2_t):
+        return zero
+    return jacobian
 
 
 def _triplets(exu, rows, cols, values, n):
@@ -225,7 +244,8 @@ class ModelItems:
             self.bending_node = items["carbody_bending_node"] = nd
             self.node_size[nd] = nb
             items["carbody_bending"] = mbs.AddObject(ObjectGenericODE2(
-                name="carbody_bending", nodeNumbers=[nd], massMatrix=p.Mc * np.eye(nb)))
+                name="carbody_bending", nodeNumbers=[nd], massMatrix=p.Mc * np.eye(nb),
+                jacobianUserFunction=linear_jacobian(exu, nb, sparse=False)))
             for j, i in enumerate(bend):
                 self.coord_map[names[i]] = (nd, j, -1.0)
         gnode = mbs.AddNode(NodePointGround(name="ground_node"))
@@ -298,6 +318,9 @@ class ModelItems:
         self.NM = self.track.NM if self.track is not None else 0
         self.has_contact = model.has_contact
         self.cache = {"k": -1, "Z": np.zeros((4, self.NM)), "zv": np.zeros(4)}
+        self._mode_order = np.arange(self.NM, dtype=np.int64)
+        self._window = ((model.track.L, model.track.mode_scale) if model.track is not None
+                        else (1.0, 0.0))
         self.mode = {"jacobian": True}
         self.wheel_z0 = np.zeros(4)
         if self.has_contact:
@@ -394,6 +417,7 @@ class ModelItems:
         return self.mbs.AddObject(ObjectGenericODE2(
             name="suspension", nodeNumbers=nodes, massMatrix=np.zeros((start, start)),
             stiffnessMatrix=K, dampingMatrix=C, forceVector=list(f),
+            jacobianUserFunction=linear_jacobian(exu, start, sparse=False),
             visualization=VObjectGenericODE2(graphicsDataUserFunction=draw)))
 
     # --- contact ----------------------------------------------------------------------------
@@ -414,7 +438,7 @@ class ModelItems:
         n_int = NM + 4
         G, cache, mode = self.model.G, self.cache, self.mode
         w_loc, wsign, r_loc = self.w_loc, self.wsign, self.r_loc
-        zero = np.zeros((n_int, n_int))
+        zero = _triplets(exu, [], [], [], n_int)      # no entries: the pattern stays sparse
         at = self.at
 
         def force(mbs_, t, item, q, q_t):
@@ -483,11 +507,12 @@ class ModelItems:
             self.cache["t"] = t
 
     def load_step(self, k: int):
-        """Cache the time-dependent contact data of step k (the end of the step being solved)."""
+        """Cache the time-dependent contact data of step k (the end of the step being solved),
+        in place: the arrays of ``cache`` are the same from step to step (read them at the
+        step, copy what is kept)."""
         m, c = self.model, self.cache
-        if self.NM:
-            c["Z"] = self.track.modes(m.xi[k])
-        c["zv"] = m.zv[k] - self.wheel_z0
+        kn.load_contact(m.xi[k], m.zv[k], self.wheel_z0, *self._window, self._mode_order,
+                        c["Z"], c["zv"])
         c["k"] = k
         c["t"] = k * self.h
 

@@ -33,6 +33,29 @@ ABSOLUTE_TOLERANCE = 1e-10    # ... or |r| <= this (N), raised to the residual's
 OUTPUT_SENSORS = ("carbody", "frame1", "frame2", "motor1", "motor2", "motor3", "motor4")
 
 
+class _StateViews:
+    """Exudyn's current ODE2 coordinates, velocities and accelerations as numpy views
+    (``copy=False``), fetched once per run instead of three calls in each user function: Exudyn
+    allocates these vectors when a solver initialises and keeps them for the run (the post-step
+    function checks the address of a fresh view at every step and stops the run if it moved)."""
+
+    def __init__(self, sd, configuration):
+        self._sd, self._cfg = sd, configuration
+        self.q = self.v = self.a = None
+        self.address = 0
+
+    def refresh(self) -> "_StateViews":
+        sd, cfg = self._sd, self._cfg
+        self.q = sd.GetODE2Coordinates(cfg, copy=False)
+        self.v = sd.GetODE2Coordinates_t(cfg, copy=False)
+        self.a = sd.GetODE2Coordinates_tt(cfg, copy=False)
+        self.address = self.q.ctypes.data
+        return self
+
+    def current(self) -> "_StateViews":
+        return self if self.q is not None else self.refresh()
+
+
 class AcceleratedNewtonUnavailable(RuntimeError):
     """The system is not what the accelerated update assumes (a user changed it)."""
 
@@ -315,8 +338,10 @@ class ExudynSystem:
         n_steps = self.scenario.steps
         contact = self.items.get("wheel_rail_contact")
         f_contact = self._contact_f
+        views = self._views = _StateViews(sd, CUR)
 
-        def pre_step(mbs_, t):
+        def begin_step(t):
+            """The window shift and the contact data of the step ending at t (s)."""
             k = b.step_of(t)
             if trk is not None and shifts[k] > self._shift_done:
                 ltg = self._trk_ltg
@@ -332,6 +357,9 @@ class ExudynSystem:
                         x[ltg] = u
                 self._shift_done = int(shifts[k])
             b.load_step(k)
+
+        def pre_step(mbs_, t):
+            begin_step(t)
             return not self._interrupt
 
         def post_step(mbs_, t):
@@ -346,12 +374,19 @@ class ExudynSystem:
                 self._shift_done = 0
                 self._started = time.perf_counter()
                 self._maps()                # a user may have added nodes since the last run
+                views.refresh()             # this run's state vectors
+            elif ((k % PROGRESS_EVERY == 0 or k == n_steps)
+                  and sd.GetODE2Coordinates(CUR, copy=False).ctypes.data != views.address):
+                # checked at the progress cadence (a fresh view costs 2.5 us): a move, never seen,
+                # would fail the run loudly, not leave it silently wrong
+                views.q = None
+                raise SolverError("Exudyn moved its state vectors during the run (the user "
+                                  "functions wrote to the old ones); the run is not valid",
+                                  max(k - 1, 0) * self.scenario.dt)
             if b.has_contact:
                 b.at(t)
             c = b.cache
-            kn.record(k, sd.GetODE2Coordinates(CUR, copy=False),
-                      sd.GetODE2Coordinates_t(CUR, copy=False),
-                      sd.GetODE2Coordinates_tt(CUR, copy=False), self._veh_ltg, self._veh_sign,
+            kn.record(k, views.q, views.v, views.a, self._veh_ltg, self._veh_sign,
                       self._veh_offset, out_q, out_v, out_a, self._wheel_g, wsign,
                       self._rail_g, c["zv"], c["Z"], G, out_P, out_zr)
             self._reached = k
@@ -359,18 +394,19 @@ class ExudynSystem:
                 self._contact_at_initial_state()        # for the next run's initial accelerations
             if self._bar is not None and k % PROGRESS_EVERY == 0 and k:
                 self._bar.update(PROGRESS_EVERY)
-            return True
+            return not self._interrupt
 
         def pre_residual(mbs_, t, newton_it, discontinuous_it):
             b.at(t)
             c = b.cache
-            kn.contact_force_global(sd.GetODE2Coordinates(CUR, copy=False), self._wheel_g, wsign,
-                                    self._rail_g, c["zv"], c["Z"], G, f_contact)
+            kn.contact_force_global(views.current().q, self._wheel_g, wsign, self._rail_g,
+                                    c["zv"], c["Z"], G, f_contact)
             mbs_.SetObjectParameter(contact, "forceVector", f_contact)
             self._contact_state = "running"
 
         self.mbs.SetPreStepUserFunction(pre_step)
         self.mbs.SetPostStepUserFunction(post_step)
+        self._pre_step, self._begin_step = pre_step, begin_step
         self._pre_residual = pre_residual
         if contact is not None:
             self.mbs.SetPreNewtonResidualUserFunction(pre_residual)
@@ -390,7 +426,7 @@ class ExudynSystem:
         wheel_g, rail_g, wsign, trk_ltg = self._wheel_g, self._rail_g, b.wsign if b.has_contact else None, self._trk_ltg
         has_contact, G = b.has_contact, model.G
         CUR = exu.ConfigurationType.Current
-        lin = {"Xv": None, "jac": -1, "Xk": -1}
+        lin = {"Xv": None, "jac": -1}
         guard = {}
         counts = {"updates": 0, "fallbacks": 0}
         contact_tol = 1e-12 * G * model.P0 ** (2 / 3)
@@ -398,10 +434,15 @@ class ExudynSystem:
         contact, f_contact = self.items.get("wheel_rail_contact"), self._contact_f
         n_ode2 = self.n_ode2
         nontrack = np.setdiff1d(np.arange(n_ode2), trk_ltg)
+        views = self._views
+        views.q = None                      # this run's vectors: fetched at its first call
+        no_wheels = np.zeros(0)
+        begin_step = self._begin_step
 
         def init_contact_basis(solver):
-            """X = J0^-1 A^T from Exudyn's iteration matrix: the non-track block as Exudyn
-            assembled it, the track block checked against the track basis and solved in it."""
+            """Xv = J0_v^-1 A_v^T and Hv = A_v Xv from Exudyn's iteration matrix: the non-track
+            block as Exudyn assembled it; the track block checked against the track basis, whose
+            inverse then stands for it (track_newton_update)."""
             if solver.GetAEsize() > 0 or solver.GetODE1size() > 0:
                 raise AcceleratedNewtonUnavailable("algebraic or first-order coordinates present")
             J = np.asarray(solver.GetSystemJacobian())[:n_ode2, :n_ode2]
@@ -415,7 +456,11 @@ class ExudynSystem:
                     raise AcceleratedNewtonUnavailable(
                         "Exudyn's iteration matrix on the track coordinates is not the track "
                         "window's M + gamma h C + beta h^2 K alone")
-                lin["inv"] = trk.inverse(1.0 / s_scale, g_prime)
+                inv = trk.inverse(1.0 / s_scale, g_prime)
+                n_work = inv.Ut.shape[1]
+                lin["track"] = (inv, np.zeros((4, n_work)), np.zeros((4, inv.tau.shape[0])),
+                                np.zeros((4, 4)), np.ascontiguousarray(trk_ltg), 1.0 / s_scale)
+                lin["work"] = (np.zeros(n_work), np.zeros(n_work))
             Jr = J[np.ix_(nontrack, nontrack)]
             E = np.zeros((nontrack.size, wheel_g.size))
             pos = {g: i for i, g in enumerate(nontrack)}
@@ -424,52 +469,46 @@ class ExudynSystem:
             Xv = np.zeros((n_ode2, wheel_g.size))
             Xv[nontrack] = np.linalg.solve(Jr, E)
             lin["Xv"] = Xv
-            lin["Xk"] = -1
+            lin["Hv"] = np.ascontiguousarray(wsign[:, None] * Xv[wheel_g])
             lin["jac"] = int(solver.it.newtonJacobiCount)
 
-        def contact_basis():
-            if lin["Xk"] != cache["k"]:
-                if b.NM:
-                    lin["X"], lin["H"] = kn.contact_basis(lin["Xv"], lin["inv"], cache["Z"], trk_ltg,
-                                                          1.0 / s_scale, wheel_g, wsign, rail_g)
-                else:
-                    lin["X"] = lin["Xv"]
-                    lin["H"] = np.ascontiguousarray(wsign[:, None] * lin["Xv"][wheel_g])
-                lin["Xk"] = cache["k"]
-            return lin["X"], lin["H"]
-
         def newton_update(solver, mbs_, settings, initial):
-            # Exudyn's current state vectors as views (copy=False), updated in place: no copy
-            # back (a set call converts its list element by element, 14 us for 325 values)
-            q = sd.GetODE2Coordinates(CUR, copy=False)
-            v = sd.GetODE2Coordinates_t(CUR, copy=False)
-            a = sd.GetODE2Coordinates_tt(CUR, copy=False)
-            if initial:                               # Newmark predictor, accelerations from zero
-                q += h * v + (h * h * (0.5 - beta)) * a
-                v += (h * (1.0 - gamma)) * a
-                a[:] = 0.0
+            # Exudyn's current state vectors as views, updated in place: no copy back
+            st = views.current()
+            q, v, a = st.q, st.v, st.a
+            if initial:
+                # the pre-step function's work (not installed for this run: one Python call per
+                # step fewer), then the Newmark predictor (accelerations from zero), its contact
+                begin_step(sd.GetTime(CUR))
+                kn.predict(q, v, a, h, beta, gamma, wheel_g, wsign if has_contact else no_wheels,
+                           rail_g, cache["zv"], cache["Z"], G, f_contact)
             else:
                 counts["updates"] += 1
                 y = np.asarray(solver.GetNewtonSolution())[:n_ode2]
                 if has_contact:
-                    if lin["Xv"] is None or lin["jac"] != solver.it.newtonJacobiCount:
+                    if lin["Xv"] is None or lin["jac"] != solver_it.newtonJacobiCount:
                         try:
                             init_contact_basis(solver)
                         except AcceleratedNewtonUnavailable as exc:
                             guard["reason"] = str(exc)
                             raise
-                    X, H = contact_basis()
-                    if kn.newton_update(y, q, v, a, X, H, cache["Z"], wheel_g, wsign, rail_g,
-                                        cache["zv"], G, s_scale, g_prime, b_prime, contact_tol,
-                                        P_work) < 0:
+                    if b.NM:
+                        inv, Zw, E, Hr, ltg, inv_scale = lin["track"]
+                        it = kn.track_newton_update(
+                            y, q, v, a, lin["Xv"], lin["Hv"], inv, cache["Z"], Zw, E, Hr, ltg,
+                            inv_scale, wheel_g, wsign, rail_g, cache["zv"], G, s_scale, g_prime,
+                            b_prime, contact_tol, P_work, *lin["work"], f_contact)
+                    else:
+                        it = kn.newton_update(y, q, v, a, lin["Xv"], lin["Hv"], cache["Z"], wheel_g,
+                                              wsign, rail_g, cache["zv"], G, s_scale, g_prime,
+                                              b_prime, contact_tol, P_work)
+                        kn.contact_force_global(q, wheel_g, wsign, rail_g, cache["zv"],
+                                                cache["Z"], G, f_contact)
+                    if it < 0:
                         counts["fallbacks"] += 1
                 else:
-                    q -= y
-                    v -= g_prime * y
-                    a -= b_prime * y
+                    kn.apply_increment(y, q, v, a, g_prime, b_prime)
             if has_contact:     # what the pre-residual function would set, without its call
-                kn.contact_force_global(q, wheel_g, wsign, rail_g, cache["zv"], cache["Z"], G,
-                                        f_contact)
                 mbs_.SetObjectParameter(contact, "forceVector", f_contact)
                 self._contact_state = "running"
             return True
@@ -478,8 +517,10 @@ class ExudynSystem:
         settings = self.simulation_settings("accelerated" if accelerated else "exudyn",
                                             solution_file, solution_period)
         solver = exu.MainSolverImplicitSecondOrder()
+        solver_it = solver.it               # a live reference: 0.4 us a read against 1.1 us
         if accelerated:
             solver.SetUserFunctionComputeNewtonUpdate(mbs, newton_update)
+            mbs.SetPreStepUserFunction(0)   # its work is done by the update's initial call
             if has_contact:             # the update sets the contact force itself
                 mbs.SetPreNewtonResidualUserFunction(0)
         b.mode["jacobian"] = not accelerated
@@ -505,6 +546,7 @@ class ExudynSystem:
         finally:
             self._bar = None
             b.mode["jacobian"] = True       # what Exudyn's own calls (SolveDynamic) need
+            mbs.SetPreStepUserFunction(self._pre_step)
             if has_contact:
                 mbs.SetPreNewtonResidualUserFunction(self._pre_residual)
             self._contact_at_initial_state()
