@@ -544,6 +544,100 @@ def test_contact_jacobian_is_the_derivative_of_the_force():
     assert np.abs(J - 2.0 * num).max() <= 1e-5 * np.abs(J).max()
 
 
+@pytest.mark.parametrize("wsign", [1.0, -1.0], ids=["down", "up"])
+def test_track_update_equals_the_update_with_X_formed(wsign):
+    """track_newton_update never forms X = J0^-1 A^T on the track (H from the basis' block
+    structure, the increment's track part one solve): on the ballasted window's own iteration
+    matrix it must give the increment of newton_update with X formed column by column (four
+    track solves), and that increment must zero the step's residual with the contact exact."""
+    from mbs.physics import contact
+    from mbs.physics.rail import rail_modes
+    from mbs.physics.track_basis import apply_inverse_rail
+    from mbs.engines.exudyn import newton as kn
+    sc = Scenario(duration=0.01)
+    model = build(sc)
+    trk, h, beta, gamma = model.track, sc.dt, sc.newmark_beta, sc.newmark_gamma
+    NM, nt, nv = trk.NM, trk.basis.n, 12
+    s_scale, g_prime = beta * h * h, gamma / (beta * h)
+    inv = trk.basis.inverse(1.0 / s_scale, g_prime)
+    rng = np.random.default_rng(3)
+    n = nv + nt
+    trk_ltg = nv + np.arange(nt, dtype=np.int64)       # structured order after the vehicle
+    wheel, rail = np.arange(4, dtype=np.int64), trk_ltg[:NM].copy()
+    ws = np.full(4, wsign)
+    B = rng.normal(size=(nv, nv))
+    Jv = 1e9 * s_scale * (B @ B.T / nv + np.eye(nv)) + np.diag(np.full(nv, 2e3))
+    Xv = np.zeros((n, 4))
+    Xv[:nv] = np.linalg.solve(Jv, np.eye(nv)[:, :4] * ws)
+    Hv = np.ascontiguousarray(ws[:, None] * Xv[wheel])
+    Z = np.zeros((4, NM))
+    rail_modes(np.array([5.0, 7.5, 22.0, 24.5]), trk.L, trk.mode_scale, Z, np.arange(NM))
+    A = np.zeros((4, n))
+    A[np.arange(4), wheel] = ws
+    A[:, rail] = -Z
+    X = Xv.copy()
+    Xt = np.empty((nt, 4))
+    apply_inverse_rail(inv, Z, Xt)
+    X[trk_ltg] -= Xt / s_scale
+    H = A @ X
+    G = model.G
+    q = np.zeros(n)
+    q[wheel] = ws * contact.static_compression(model.P0, G) * (1.0 + 0.02 * rng.normal(size=4))
+    zv = np.zeros(4)
+    y = 1e-6 * rng.normal(size=n)
+    tol = 1e-12 * G * model.P0 ** (2 / 3)
+    ref = [q.copy(), np.zeros(n), np.zeros(n)]
+    it_ref = kn.newton_update(y, *ref, X, H, Z, wheel, ws, rail, zv, G, s_scale, 1.0, 1.0, tol,
+                              np.zeros(4))
+    new = [q.copy(), np.zeros(n), np.zeros(n)]
+    n_work = inv.Ut.shape[1]
+    f = np.zeros(NM + 4)
+    it = kn.track_newton_update(y, *new, Xv, Hv, inv, Z, np.zeros((4, n_work)),
+                                np.zeros((4, inv.tau.shape[0])), np.zeros((4, 4)), trk_ltg,
+                                1.0 / s_scale, wheel, ws, rail, zv, G, s_scale, 1.0, 1.0, tol,
+                                np.zeros(4), np.zeros(n_work), np.zeros(n_work), f)
+    assert it == it_ref > 0
+    d_ref, d = -ref[2], -new[2]             # a -= b' d with b' = 1
+    assert np.abs(d - d_ref).max() <= 1e-9 * np.abs(d_ref).max()
+    # the increment is exact: J0 d - A^T [P(delta - A d) - P(delta)] = r, J0 y = r
+    J0 = np.zeros((n, n))
+    J0[:nv, :nv] = Jv
+    b = trk.basis
+    J0[np.ix_(trk_ltg, trk_ltg)] = np.diag(b.mass) + gamma * h * b.C() + beta * h * h * b.K()
+    r = J0 @ y
+    dP = contact.hertz_forces(A @ (q - d), G) - contact.hertz_forces(A @ q, G)
+    err = J0 @ d - s_scale * A.T @ dP - r
+    assert np.abs(err).max() <= 1e-6 * np.abs(r).max()
+    np.testing.assert_allclose(f, kn.contact_force(new[0][np.r_[rail, wheel]],
+                                                   np.arange(NM, NM + 4), ws, np.arange(NM),
+                                                   zv, Z, G), rtol=0, atol=1e-9 * model.P0)
+
+
+def test_linear_generic_objects_have_analytic_jacobians():
+    """Exudyn's Jacobian of the track window is the basis' M + gamma h C + beta h^2 K to roundoff
+    (the objects carry a jacobianUserFunction; without it Exudyn differentiates them
+    numerically, 1.7e-10 off and 2.3-3.8 ms per Jacobian)."""
+    system = build_system(Scenario(duration=0.01))
+    solver = exu.MainSolverImplicitSecondOrder()
+    got = {}
+
+    def capture(solver_, mbs_, settings, initial):
+        if not initial:
+            got["J"] = np.asarray(solver_.GetSystemJacobian()).copy()
+            raise RuntimeError("captured")
+        return True
+    solver.SetUserFunctionComputeNewtonUpdate(system.mbs, capture)
+    system.build.mode["jacobian"] = False          # the contact's part aside
+    with pytest.raises(Exception):
+        solver.SolveSystem(system.mbs, system.settings)
+    system.build.mode["jacobian"] = True
+    sc, ltg = system.scenario, system._trk_ltg
+    ref = system.build.track.iteration_matrix(sc.dt, sc.newmark_beta, sc.newmark_gamma)
+    Jt = got["J"][np.ix_(ltg, ltg)]
+    assert np.abs(Jt - ref).max() <= 1e-14 * np.abs(ref).max()
+    system.release()
+
+
 def test_absolute_tolerance_is_the_residual_resolution():
     """At rest the absolute test decides; 1e-10 N lies below what double precision resolves
     (one representable step of a wheel coordinate changes its contact force by more), the
