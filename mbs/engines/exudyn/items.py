@@ -128,10 +128,8 @@ def linear_jacobian(exu, n: int, sparse: bool):
     beyond its own stiffness and damping matrices, which is none. Exudyn adds an object's K and
     C to the Jacobian itself when the object has this function; without it, it differentiates
     the object numerically (one residual per coordinate: 300 for the ballasted window, 2.3-3.8
-    ms per Jacobian instead of 0.3 ms) and fills the Jacobian with roundoff-sized entries off
-    the matrices' pattern (90 000 stored entries instead of 4 900), which made every
-    factorisation and solve dense. The zero comes in the matrices' own format (sparse triplets
-    or dense), as Exudyn requires."""
+    ms per Jacobian instead of 0.3 ms, and 1.7e-10 off the matrices). The zero comes in the
+    matrices' own format (sparse triplets or dense), as Exudyn requires."""
     zero = _triplets(exu, [], [], [], n) if sparse else np.zeros((n, n))
 
     def jacobian(mbs_, t, item, q, q_t, factor_ode2, factor_ode2_t):

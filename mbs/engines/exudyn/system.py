@@ -37,7 +37,8 @@ class _StateViews:
     """Exudyn's current ODE2 coordinates, velocities and accelerations as numpy views
     (``copy=False``), fetched once per run instead of three calls in each user function: Exudyn
     allocates these vectors when a solver initialises and keeps them for the run (the post-step
-    function checks the address of a fresh view at every step and stops the run if it moved)."""
+    function checks the address of a fresh view every PROGRESS_EVERY steps and at the end, and
+    fails the run if it moved)."""
 
     def __init__(self, sd, configuration):
         self._sd, self._cfg = sd, configuration
