@@ -316,9 +316,9 @@ class ModelItems:
         self.NM = self.track.NM if self.track is not None else 0
         self.has_contact = model.has_contact
         self.cache = {"k": -1, "Z": np.zeros((4, self.NM)), "zv": np.zeros(4)}
-        self._mode_order = np.arange(self.NM, dtype=np.int64)
+        # load_contact's window arguments: length (m), rail mode amplitude, the modes' order
         self._window = ((model.track.L, model.track.mode_scale) if model.track is not None
-                        else (1.0, 0.0))
+                        else (1.0, 0.0)) + (np.arange(self.NM, dtype=np.int64),)
         self.mode = {"jacobian": True}
         self.wheel_z0 = np.zeros(4)
         if self.has_contact:
@@ -509,8 +509,7 @@ class ModelItems:
         in place: the arrays of ``cache`` are the same from step to step (read them at the
         step, copy what is kept)."""
         m, c = self.model, self.cache
-        kn.load_contact(m.xi[k], m.zv[k], self.wheel_z0, *self._window, self._mode_order,
-                        c["Z"], c["zv"])
+        kn.load_contact(m.xi[k], m.zv[k], self.wheel_z0, *self._window, c["Z"], c["zv"])
         c["k"] = k
         c["t"] = k * self.h
 
