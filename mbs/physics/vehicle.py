@@ -66,6 +66,32 @@ WHEEL_FRAME = (1, 1, 2, 2)
 WHEEL_SIDE = (+1, -1, +1, -1)
 
 
+BODY_KINDS = ("carbody", "frame", "wheelset", "motor", "rotor")
+
+
+def body_names(rotors: bool = True) -> dict:
+    """{body name: (kind, index)} of every body the model may have (index 0 for the car body,
+    1-2 for the frames, 1-4 for wheelsets, motors and rotors; the rotors with ``rotors``)."""
+    out = {"carbody": ("carbody", 0)}
+    out.update({f"frame{j}": ("frame", j) for j in (1, 2)})
+    out.update({f"wheelset{i}": ("wheelset", i) for i in range(1, 5)})
+    out.update({f"motor{i}": ("motor", i) for i in range(1, 5)})
+    if rotors:
+        out.update({f"rotor{i}": ("rotor", i) for i in range(1, 5)})
+    return out
+
+
+_BODY_NAMES = body_names()
+
+
+def body_kind(name: str) -> str:
+    """The kind of a body by its name ('frame2' -> 'frame'), from the table of ``body_names``."""
+    try:
+        return _BODY_NAMES[name][0]
+    except KeyError:
+        raise ParameterError(f"unknown body {name!r}; bodies: {', '.join(_BODY_NAMES)}") from None
+
+
 @dataclass(frozen=True)
 class Body:
     """A rigid body of the vehicle: its coordinates in the full vector and its inertia."""
@@ -74,6 +100,8 @@ class Body:
     inertia: float | None       # kg m^2 (None: bounce only)
     z: int                      # index of the bounce coordinate
     beta: int | None            # index of the pitch coordinate (None: bounce only)
+    kind: str = ""              # BODY_KINDS
+    index: int = 0              # 0 car body, 1-2 frames, 1-4 wheelsets, motors, rotors
 
 
 @dataclass(frozen=True)
@@ -82,12 +110,24 @@ class Connector:
 
     ``ends`` keeps the same information in multibody form, for engines that build connectors
     between bodies: ((body_name, x_offset_m), (body_name or None for ground, x_offset_m)).
+    ``kind`` (CONNECTOR_KINDS), ``index`` (the frame j, wheelset or motor i, or bending mode k
+    it belongs to) and ``tag`` ("outer" / "inner" for a rotor's bearing and pull point, else
+    "") say what it is, so that no user of a connector parses its name.
     """
     name: str
     k: float                    # N/m
     c: float                    # N s/m
     w: np.ndarray               # (len(coords),)
     ends: tuple                 # for a bending mode's own spring: (("carbody", "qck"),)
+    kind: str = ""
+    index: int = 0
+    tag: str = ""
+
+
+# secondary{j}, primary{i}, motor{i}_Km1, motor{i}_Km2, motor{i}_Kmb, rotor{i}_bearing_{tag},
+# rotor{i}_coupling, rotor{i}_ump_{tag}, carbody_bending{k}
+CONNECTOR_KINDS = ("secondary", "primary", "km1", "km2", "kmb", "rotor_bearing", "coupling", "ump",
+                   "carbody_bending")
 
 
 def coords(carbody_modes: int = 0, motor_rotor: str = "lumped") -> tuple:
@@ -208,13 +248,14 @@ def bodies(p: Parameters, coords: tuple = COORDS) -> list[Body]:
     coordinates in ``coords``) the four rotors too, and the wheelsets keep Mw - Mr."""
     rotor = has_rotor(coords)
     mw = p.Mw - p.Mr if rotor else p.Mw
-    out = [Body("carbody", p.Mc, p.Jc, IDX["zc"], IDX["bc"])]
-    out += [Body(f"frame{j}", p.Mt, p.Jt, IDX[f"zt{j}"], IDX[f"bt{j}"]) for j in (1, 2)]
-    out += [Body(f"wheelset{i}", mw, None, IDX[f"zw{i}"], None) for i in range(1, 5)]
-    out += [Body(f"motor{i}", p.Mm, p.Jm, IDX[f"zm{i}"], IDX[f"bm{i}"]) for i in range(1, 5)]
+    out = [Body("carbody", p.Mc, p.Jc, IDX["zc"], IDX["bc"], "carbody", 0)]
+    out += [Body(f"frame{j}", p.Mt, p.Jt, IDX[f"zt{j}"], IDX[f"bt{j}"], "frame", j) for j in (1, 2)]
+    out += [Body(f"wheelset{i}", mw, None, IDX[f"zw{i}"], None, "wheelset", i) for i in range(1, 5)]
+    out += [Body(f"motor{i}", p.Mm, p.Jm, IDX[f"zm{i}"], IDX[f"bm{i}"], "motor", i)
+            for i in range(1, 5)]
     if rotor:
-        out += [Body(f"rotor{i}", p.Mr, p.Jr, coords.index(f"zr{i}"), coords.index(f"br{i}"))
-                for i in range(1, 5)]
+        out += [Body(f"rotor{i}", p.Mr, p.Jr, coords.index(f"zr{i}"), coords.index(f"br{i}"),
+                     "rotor", i) for i in range(1, 5)]
     return out
 
 
@@ -234,24 +275,27 @@ def connectors(p: Parameters, coords: tuple = COORDS) -> list[Connector]:
     b = {body.name: body for body in bodies(p, coords)}
     rotor = has_rotor(coords)
 
-    def link(name, k, c, upper, xu, lower, xl):
+    def link(name, k, c, upper, xu, lower, xl, kind, index, tag=""):
         w = _point(p, b[upper], xu, coords) - _point(p, b[lower], xl, coords)
-        return Connector(name, k, c, w, ((upper, xu), (lower, xl)))
+        return Connector(name, k, c, w, ((upper, xu), (lower, xl)), kind, index, tag)
 
     out = []
     for j, side in ((1, +1), (2, -1)):
-        out.append(link(f"secondary{j}", p.Ksz, p.Csz, "carbody", side * p.Lc, f"frame{j}", 0.0))
+        out.append(link(f"secondary{j}", p.Ksz, p.Csz, "carbody", side * p.Lc, f"frame{j}", 0.0,
+                        "secondary", j))
     for i in range(1, 5):
         j, s = WHEEL_FRAME[i - 1], WHEEL_SIDE[i - 1]
-        out.append(link(f"primary{i}", p.Kpz, p.Cpz, f"frame{j}", s * p.Lt, f"wheelset{i}", 0.0))
+        out.append(link(f"primary{i}", p.Kpz, p.Cpz, f"frame{j}", s * p.Lt, f"wheelset{i}", 0.0,
+                        "primary", i))
     for i in range(1, 5):
         j, s = WHEEL_FRAME[i - 1], WHEEL_SIDE[i - 1]
         out.append(link(f"motor{i}_Km1", p.Km1, p.Cm1, f"frame{j}", s * p.Lb,
-                        f"motor{i}", s * p.L1))
+                        f"motor{i}", s * p.L1, "km1", i))
         out.append(link(f"motor{i}_Km2", p.Km2, p.Cm2, f"frame{j}", s * p.crossbeam_offset,
-                        f"motor{i}", -s * p.L2))
+                        f"motor{i}", -s * p.L2, "km2", i))
         if not rotor:
-            out.append(link(f"motor{i}_Kmb", p.Kmb, 0.0, f"motor{i}", 0.0, f"wheelset{i}", 0.0))
+            out.append(link(f"motor{i}_Kmb", p.Kmb, 0.0, f"motor{i}", 0.0, f"wheelset{i}", 0.0,
+                            "kmb", i))
     if rotor:
         out += rotor_connectors(p, link)
     for i, k in bending_modes(coords):
@@ -260,7 +304,7 @@ def connectors(p: Parameters, coords: tuple = COORDS) -> list[Connector]:
         e = np.zeros(len(coords))
         e[i] = 1.0
         out.append(Connector(f"carbody_bending{k}", w_k**2 * p.Mc, 2 * p.zeta_c * w_k * p.Mc, e,
-                             (("carbody", coords[i]),)))
+                             (("carbody", coords[i]),), "carbody_bending", k))
     return out
 
 
@@ -280,11 +324,11 @@ def rotor_connectors(p: Parameters, link) -> list[Connector]:
         m, r = f"motor{i}", f"rotor{i}"
         for tag, sign in zip(ROTOR_BEARINGS, (+1, -1)):
             x = sign * s * p.Lbr
-            out.append(link(f"{r}_bearing_{tag}", p.Kbr, p.Cbr, m, x, r, x))
-        out.append(link(f"{r}_coupling", p.Kcp, p.Ccp, r, 0.0, f"wheelset{i}", 0.0))
+            out.append(link(f"{r}_bearing_{tag}", p.Kbr, p.Cbr, m, x, r, x, "rotor_bearing", i, tag))
+        out.append(link(f"{r}_coupling", p.Kcp, p.Ccp, r, 0.0, f"wheelset{i}", 0.0, "coupling", i))
         for tag, sign in zip(ROTOR_BEARINGS, (+1, -1)):
             x = sign * s * xg
-            out.append(link(f"{r}_ump_{tag}", k_half, 0.0, m, x, r, x))
+            out.append(link(f"{r}_ump_{tag}", k_half, 0.0, m, x, r, x, "ump", i, tag))
     return out
 
 
@@ -319,6 +363,9 @@ class ReducedConnector:
     k: float
     c: float
     w: np.ndarray
+    kind: str = ""              # Connector.kind
+    index: int = 0
+    tag: str = ""
 
 
 @dataclass(frozen=True)
@@ -407,11 +454,11 @@ def build_vehicle(p: Parameters, option: str = "elastic", carbody_modes: int = 0
     n = T.shape[1]
     active = []
     for con in connectors(p, full):
-        if option == "lumped" and con.name.endswith("_Kmb"):
+        if option == "lumped" and con.kind == "kmb":
             continue  # the stator-rotor coupling is what the lumped option leaves out
         w = T.T @ con.w
         if np.any(np.abs(w) > 1e-12):  # a spring inside a rigid attachment does not deform
-            active.append(ReducedConnector(con.name, con.k, con.c, w))
+            active.append(ReducedConnector(con.name, con.k, con.c, w, con.kind, con.index, con.tag))
     K = np.zeros((n, n))
     C = np.zeros((n, n))
     for con in active:
@@ -445,7 +492,7 @@ def coupling_alignment(active, K: np.ndarray, f_g: np.ndarray, names) -> tuple:
     is its elongation at the equilibrium of the vehicle without the couplings and with the
     wheelsets at zero (on a rigid rail), times Kcp: at that equilibrium the couplings carry no
     force; on a track the wheelsets' static settlement (~0.1 mm) leaves them Kcp times that."""
-    cps = [c for c in active if c.name.endswith("_coupling") and c.k != 0.0]
+    cps = [c for c in active if c.kind == "coupling" and c.k != 0.0]
     if not cps:
         return ()
     Kf = K.copy()
