@@ -109,14 +109,14 @@ def tradeoffs(speed: float, budget: int, seed: int) -> dict:
     """The trade-off study's objective and constraints with the separate rotor (its recommended
     viscous design read from docs/tradeoffs/results.json)."""
     from envs.objective import Objective
-    from studies import suspension_tradeoffs as st
+    from studies.tradeoffs import common as st
+    from studies.tradeoffs.schema import Results
     keys = [k for k in st.KEYS if "bearing_force" not in k]      # the rotor has no Kmb
     rec25 = None
     path = os.path.join(os.path.dirname(__file__), "..", "docs", "tradeoffs", "results.json")
     if os.path.exists(path):
-        with open(path) as f:
-            rec25 = (json.load(f)["speeds"].get(f"{speed:g}", {}).get("recommended", {})
-                     .get("viscous", {}).get("design"))
+        at_speed = Results.load(path).speeds.get(f"{speed:g}")   # a run without this speed: none
+        rec25 = at_speed.recommended["viscous"].design if at_speed else None
     out = {"recommended_issue25": rec25}
     obj = Objective.parse(st.MOTOR_OBJECTIVE, st.CONSTRAINTS, st.PENALTY)
     from mbs.engines import spectral
@@ -131,7 +131,7 @@ def tradeoffs(speed: float, budget: int, seed: int) -> dict:
             v = np.array([[rec25[s] for s in st.SYMBOLS]])
             F, _ = ev.objectives(v)
             row["issue25_design_objectives"] = dict(zip(("motor", "frame", "DEL", "wheel"), map(float, F[0])))
-        row["optimum"] = st.cma_optimum(ev, st.Space("viscous"), obj, budget, seed)
+        row["optimum"] = st.cma_optimum(ev, st.Space("viscous"), obj, budget, seed).to_dict()
         row["optimum"].pop("metrics", None)
         out[rotor] = row
     return out
