@@ -8,7 +8,8 @@ Constraints: ``{output key: upper limit}``. A limit is
 
 * a number, or a string ending in ``x`` (``1.1``, ``"1.1x"``): a ratio to the Table 1 value;
 * a string with a unit (``"5 mm"``, ``"3 kN"``, ``"2.5 m/s2"``): an absolute limit, in a unit of
-  the key's quantity (m, mm; N, kN; m/s2; rad/s2; "-" for indices without a unit).
+  the key's quantity (m, mm; N, kN; m/s2; rad/s2; "-" for indices without a unit), as the
+  output catalogue (mbs.analysis.outputs) declares the key's unit.
 
 The penalty of a design is ``penalty * sum(max(0, value / limit - 1))`` over the constraints (the
 relative violation; ``penalty`` default 10: a 10 % excess costs 1, a third of the Table 1 design's
@@ -28,31 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbs import ParameterError
+from mbs.analysis import outputs
 
 DEFAULT_OBJECTIVE = {"motor1_z_acc_rms": 1.0, "motor1_pitch_acc_rms": 1.0, "motor1_clearance_rms": 1.0}
 DEFAULT_PENALTY = 10.0
 
-# quantity of a key -> {unit: factor to SI}
-_UNITS = {
-    "m": {"m": 1.0, "mm": 1e-3},
-    "N": {"N": 1.0, "kN": 1e3},
-    "m/s2": {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0},
-    "rad/s2": {"rad/s2": 1.0, "rad/s^2": 1.0, "rad/s²": 1.0},
-    "-": {"-": 1.0, "": 1.0},
-}
-
-
-def key_unit(key: str) -> str:
-    """The SI unit of an output key: 'm', 'N', 'm/s2', 'rad/s2' or '-' (no unit)."""
-    if "_force" in key or key == "static_wheel_load":
-        return "N"
-    if "pitch_acc" in key:
-        return "rad/s2"
-    if "_acc" in key or key.endswith("_iso2631_z"):
-        return "m/s2"
-    if any(t in key for t in ("_travel", "_static_sag", "_clearance", "_deflection")):
-        return "m"
-    return "-"
+def key_unit(key: str) -> str | None:
+    """The SI unit of an output key ('m', 'N', 'm/s2', 'rad/s2', '-' ...), from the output
+    catalogue (mbs.analysis.outputs); None for a key it does not declare."""
+    return outputs.unit_of(key)
 
 
 def _parse_limit(key: str, spec) -> tuple[str, float]:
@@ -67,7 +52,10 @@ def _parse_limit(key: str, spec) -> tuple[str, float]:
             kind, value = "ratio", float(mt.group(1))
         elif ma:
             unit = key_unit(key)
-            factors = _UNITS[unit]
+            if unit is None:
+                raise ParameterError(f"constraint on {key!r}: unknown output key; the output "
+                                     "catalogue (mbs.analysis.outputs) declares no such metric")
+            factors = outputs.UNITS.get(unit, {unit: 1.0})
             if ma.group(2) not in factors:
                 raise ParameterError(
                     f"constraint on {key!r}: unit {ma.group(2)!r} is not a unit of its quantity; "
@@ -195,12 +183,12 @@ def available_keys(conditions) -> list[str]:
     else:
         from mbs.analysis.results import Result
         from mbs.physics.vehicle import coords
-        n = len(coords(sc.bending_modes))
-        zero = np.zeros((8, n))
+        full = coords(sc.bending_modes, sc.motor_rotor)
+        zero = np.zeros((8, len(full)))
         has_wheels = sc.motor != "isolated"
         w = np.zeros((8, 4)) if has_wheels else None
         m = Result(inputs=sc.inputs(), engine=conditions.engine, t=np.arange(8) * sc.dt, x=zero,
                    v=zero, a=zero, P=None if w is None else w + 1.0, zr=w, zv=w,
                    static_wheel_load=1.0 if has_wheels else None,
-                   coords=coords(sc.bending_modes)).metrics()
+                   coords=full).metrics()
     return [k for k, v in m.items() if v is not None and not isinstance(v, bool)]

@@ -20,35 +20,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import comfort, motor_health, rotor_health, safety
+from . import comfort, motor_health, outputs, rotor_health, safety
+from .outputs import coordinate_signal_name  # noqa: F401  (its old place, kept for importers)
 from ..physics.discretisation import discretisation_warnings
 from ..physics.parameters import plausibility_warnings
 from ..util.errors import ParameterError
 from ..physics.parameters import Parameters
-from ..physics.vehicle import (CARBODY_POINTS, COORDS, IDX, body_of, carbody_point_weights,
-                      floor_points, frame_point_weights, hanger_frame_points, has_rotor)
-
-_KIND = {"disp": "x", "vel": "v", "acc": "a"}
-
-
-def coordinate_signal_name(coord: str) -> str:
-    """'zm1' -> 'motor1_z', 'bt2' -> 'frame2_pitch', 'zc' -> 'carbody_z', 'qc1' ->
-    'carbody_bending1' (car body bending coordinate 1)."""
-    if coord[0] == "q":
-        return f"{body_of(coord)}_bending{coord[2:]}"
-    dof = "z" if coord[0] == "z" else "pitch"
-    return f"{body_of(coord)}_{dof}"
-
+from ..physics.vehicle import CARBODY_POINTS, COORDS, hanger_frame_points, has_rotor
 
 def signal_unit(name: str) -> str:
-    """SI unit of a signal by its name ('t' is the time): 'motor1_pitch_acc' -> 'rad/s2'."""
-    if name == "t":
-        return "s"
-    if name.endswith("_force"):
-        return "N"
-    kind = name.rsplit("_", 1)[-1]
-    base = "rad" if "_pitch_" in name else "m"    # bending modal coordinates: m (unit-mean-square shapes)
-    return {"disp": base, "vel": f"{base}/s", "acc": f"{base}/s2"}.get(kind, "m")
+    """SI unit of a signal by its name ('t' is the time): 'motor1_pitch_acc' -> 'rad/s2' (the
+    output catalogue, mbs.analysis.outputs)."""
+    unit = outputs.unit_of(name)
+    if unit is None:
+        raise ParameterError(f"unknown signal {name!r}: the output catalogue has no entry for it")
+    return unit
 
 
 FILE_CONVENTIONS = ("z positive down (rail below its design level, bodies moving down), pitch "
@@ -79,17 +65,14 @@ class Result:
 
     # --- signals -------------------------------------------------------------------------
     def signal_names(self) -> list[str]:
-        names = []
-        for c in self.coords:
-            base = coordinate_signal_name(c)
-            names += [f"{base}_{k}" for k in _KIND]
-        names += [f"motor{i}_clearance" for i in range(1, 5)]
-        names += [f"{point}_z_{k}" for point in CARBODY_POINTS[1:] for k in _KIND]
-        names += [f"{point}_z_{k}" for point in hanger_frame_points(self.params) for k in _KIND]
+        """Every signal of this run, in the order files list them (catalogue: mbs.analysis.outputs)."""
+        linear = list(self._linear())
+        eccentricities = list(self._rotor()[0])
+        names = [n for n in linear if n not in eccentricities]
         names += list(self._connector_forces())
         names += [motor_health.travel_name(n) for n in self._connector_forces()
                   if motor_health.is_hanger_force(n)]
-        names += list(self._rotor()[0]) + list(self._rotor()[1])
+        names += eccentricities + list(self._rotor()[1])
         if self.P is not None:
             names += [f"wheel{i}_force" for i in range(1, 5)]
             names += [f"rail{i}_deflection" for i in range(1, 5)]
@@ -105,36 +88,19 @@ class Result:
         except KeyError:
             raise ParameterError(f"unknown signal {name!r}; known: {', '.join(self.signal_names())}") from None
 
+    def _linear(self) -> dict:
+        """{name: (w, order)} of the signals that are fixed combinations of the coordinates."""
+        return outputs.linear_signals(self.params, self.coords)
+
     def _all_signals(self) -> dict:
-        out = {}
-        arrays = {"x": self.x, "v": self.v, "a": self.a}
-        for i, c in enumerate(self.coords):
-            base = coordinate_signal_name(c)
-            for k, arr in _KIND.items():
-                out[f"{base}_{k}"] = arrays[arr][:, i]
-        p = self.params
-        if len(self.coords) > len(COORDS):      # flexible car body: the floor at its centre
-            w0 = carbody_point_weights(p, 0.0, self.coords)
-            for k, arr in _KIND.items():
-                out[f"carbody_z_{k}"] = arrays[arr] @ w0
-        for i in range(1, 5):
-            out[f"motor{i}_clearance"] = self.x[:, IDX[f"zm{i}"]] - self.x[:, IDX[f"zw{i}"]]
-        for point, x in floor_points(p).items():
-            w = carbody_point_weights(p, x, self.coords)
-            for k, arr in _KIND.items():
-                out[f"{point}_z_{k}"] = arrays[arr] @ w
-        for point, (j, x) in hanger_frame_points(p).items():
-            w = frame_point_weights(j, x, self.coords)
-            for k, arr in _KIND.items():
-                out[f"{point}_z_{k}"] = arrays[arr] @ w
+        histories = (self.x, self.v, self.a)
+        out = {name: outputs.evaluate_linear(w, histories[order])
+               for name, (w, order) in self._linear().items()}
         for name, con in self._connector_forces().items():
             out[name] = motor_health.connector_force(con, self.x, self.v)
             if motor_health.is_hanger_force(name):
                 out[motor_health.travel_name(name)] = self.x @ con.w
-        eccentricity, rotor_forces = self._rotor()
-        for name, w in eccentricity.items():
-            out[name] = self.x @ w
-        for name, con in rotor_forces.items():
+        for name, con in self._rotor()[1].items():
             out[name] = motor_health.connector_force(con, self.x, self.v)
         if self.P is not None:
             for i in range(4):
@@ -234,6 +200,7 @@ class Result:
                 {f"rotor{i}_z_acc": self.signal(f"rotor{i}_z_acc")[w] for i in range(1, 5)},
                 record))
         m.update(self.design_metrics())
+        m.update(outputs.extra_metrics(self, outputs.TIME))
         return m
 
     def design_metrics(self) -> dict:
@@ -286,8 +253,9 @@ class Result:
 
     # --- output --------------------------------------------------------------------------
     def to_dict(self) -> dict:
-        return {"engine": self.engine, "inputs": self.inputs, "metrics": self.metrics(),
-                "wall_time_s": self.wall_time_s, "warnings": list(self.warnings),
+        metrics = self.metrics()
+        return {"engine": self.engine, "inputs": self.inputs, "metrics": metrics,
+                "units": outputs.units(metrics), "wall_time_s": self.wall_time_s, "warnings": list(self.warnings),
                 "outside_validity": bool(self.warnings)}
 
     def to_json(self, path) -> None:
@@ -326,71 +294,9 @@ class Result:
 
     def plot(self, path, motor: int = 1) -> None:
         """Time histories and PSDs of motor ``motor``, the car body and, on wheels, the four
-        wheel-rail forces and the rail deflections under the wheels; as a PNG (or PDF, SVG)."""
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        from matplotlib.ticker import LogFormatter, NullFormatter
-
-        # (signals, unit shown, factor from SI, PSD band in Hz): forces in kN, small
-        # displacements in mm, each PSD over the band its signal is read in (the car body's
-        # ride band 0.5-40 Hz, the motors up to 300 Hz, the wheel-rail contact to 400 Hz)
-        rows = [([f"motor{motor}_z_acc"], "m/s²", 1.0, (0.0, 300.0)),
-                ([f"motor{motor}_pitch_acc"], "rad/s²", 1.0, (0.0, 300.0)),
-                ([f"motor{motor}_clearance"], "mm", 1e3, (0.0, 300.0))]
-        if self.inputs["motor"] != "isolated":
-            rows += [([p + "_z_acc"], "m/s²", 1.0, (0.5, 40.0))
-                     for p in ("carbody", "carbody_bogie1", "carbody_bogie2")]
-        if self.P is not None:
-            rows += [([f"wheel{i}_force" for i in range(1, 5)], "kN", 1e-3, (0.0, 400.0)),
-                     ([f"rail{i}_deflection" for i in range(1, 5)], "mm", 1e3, (0.0, 400.0))]
-        fig, axes = plt.subplots(len(rows), 2, figsize=(12, 2.6 * len(rows)), squeeze=False)
-        w = self.window
-        m = self.comfort_metrics()
-        for (names, unit, k, band), (ax_t, ax_f) in zip(rows, axes):
-            peak = 0.0
-            for name in names:
-                label = name.split("_")[0] if len(names) > 1 else None
-                ax_t.plot(*_envelope(self.t[w], k * self.signal(name)[w]), lw=0.5, label=label)
-                f, S = self.psd(name)
-                inside = (f >= band[0]) & (f <= band[1]) & (f > 0)
-                ax_f.semilogy(f[inside], k * k * S[inside], lw=0.8, label=label)
-                peak = max(peak, float(np.max(k * k * S[inside], initial=0.0)))
-            what = names[0] if len(names) == 1 else names[0].replace("1_", "_", 1).replace("_", " ")
-            ax_t.set_ylabel(f"{what}\n[{unit}]")
-            ax_t.set_xlabel("t [s]")
-            ax_t.grid(alpha=0.3)
-            ax_f.set_ylabel(f"PSD [({unit})²/Hz]")
-            ax_f.set_xlabel("f [Hz]")
-            ax_f.set_xlim(band[0], min(f[-1], band[1]))
-            if peak > 0:        # eight decades below the peak: the roundoff floor is not of interest
-                ax_f.set_ylim(peak * 1e-8, peak * 3)
-            # plain-text decade labels: mathtext ones ($10^{-3}$) took most of the drawing time
-            ax_f.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))
-            ax_f.yaxis.set_minor_formatter(NullFormatter())
-            ax_f.grid(alpha=0.3, which="major")
-            if len(names) > 1:
-                ax_t.legend(fontsize=7, ncol=4, loc="upper right")
-                ax_t.set_title(", ".join(f"{n.split('_')[0]} {k * self.signal(n)[w].min():.3g} to "
-                                         f"{k * self.signal(n)[w].max():.3g}" for n in names)
-                               + f" {unit}", fontsize=8)
-                continue
-            name = names[0]
-            title = (f"RMS {k * self.rms(name):.4g} {unit}, max |·| {k * self.max_abs(name):.4g} "
-                     f"{unit}")
-            point = name[:-len("_z_acc")]
-            if name.endswith("_z_acc") and point in CARBODY_POINTS:
-                title += (f", Sperling {m[f'{point}_sperling_z']:.3f}, "
-                          f"ISO 2631 a_w {m[f'{point}_iso2631_z']:.4g} {unit}")
-            ax_t.set_title(title, fontsize=9)
-        fig.tight_layout(rect=(0, 0, 1, 0.98))
-        from .summary import setting
-        sc = self.inputs
-        fig.suptitle(f"{self.engine}: {sc['speed_kmh']} km/h, {setting(sc)}", fontsize=10)
-        from ..util.fileio import atomic_path
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=110)
-        plt.close(fig)
+        wheel-rail forces and the rail deflections under the wheels (mbs.analysis.plots)."""
+        from .plots import plot_result
+        plot_result(self, path, motor)
 
     def summary(self) -> str:
         """A readable table of the main metrics (mbs.analysis.summary: the layout every engine shares)."""
@@ -469,16 +375,3 @@ def rotor_gap_warnings(x: np.ndarray, coords: tuple, p: Parameters) -> list[str]
                        "the model (linear pull, linear bearings) does not represent")
     return out
 
-
-def _envelope(t: np.ndarray, y: np.ndarray, buckets: int = 2000):
-    """(t, y) for drawing: a long record as the min and max of each of ``buckets`` stretches,
-    in time order (every peak stays; drawing 20 000 points per line cost seconds)."""
-    n = y.size
-    if n <= 2 * buckets:
-        return t, y
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    lo = np.minimum.reduceat(y, edges[:-1])
-    hi = np.maximum.reduceat(y, edges[:-1])
-    tt = np.repeat(t[edges[:-1]], 2)
-    yy = np.column_stack([lo, hi]).ravel()
-    return tt, yy

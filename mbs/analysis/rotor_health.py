@@ -14,7 +14,8 @@ the dynamic air gap, the bearing, coupling and magnetic-pull forces.
   load at constant speed, P_eq = (mean |F_static + F(t)|^p)^(1/p), p = 10/3 (roller bearings;
   ISO 281:2007, "variable load and speed", time-weighted at constant speed), with the static
   share F_static = Mr g Kbr / (2 Kbr - k_ump) per bearing (``static_bearing_load``). Its L10 life
-  is (C / P_eq)^p million revolutions for a bearing of dynamic load rating C.
+  is (C / P_eq)^p million revolutions for a bearing of dynamic load rating C;
+  ``motor{i}_bearing_P_eq`` is the larger of the motor's two, the one its life is set by.
 """
 from __future__ import annotations
 
@@ -87,4 +88,7 @@ def rotor_metrics(p: Parameters, eccentricities: dict, forces: dict, rotor_acc: 
             if duration > 0:
                 m.update(motor_health.force_dels(name, f, duration))
             m[name[:-len("_force")] + "_equivalent_load"] = equivalent_load(f, static)
+    for i in range(1, 5):       # the motor's life is its weaker bearing's
+        m[f"motor{i}_bearing_P_eq"] = max(m[f"motor{i}_bearing_{tag}_equivalent_load"]
+                                          for tag in ROTOR_BEARINGS)
     return m

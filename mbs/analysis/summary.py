@@ -6,6 +6,10 @@ gives (a time-domain run: RMS, std, max, min; the spectral engine: expected RMS 
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
+from . import outputs
 from ..physics.parameters import Parameters
 from ..physics.vehicle import CARBODY_POINTS
 
@@ -50,84 +54,184 @@ def _table(title: str, columns, rows) -> list[str]:
     return out
 
 
-def table(m: dict, inputs: dict, params: Parameters) -> list[str]:
-    """The body of the summary from a metrics dict (keys of Result.metrics / SpectralResult.metrics)."""
-    g = m.get
-    mm = lambda v: None if v is None else 1e3 * v                      # noqa: E731
-    rows = []
-    for i in range(1, 5):
-        rows += [(f"motor{i} vertical acc [m/s2]", (g(f"motor{i}_z_acc_rms"), g(f"motor{i}_z_acc_max"))),
-                 (f"motor{i} pitch acc [rad/s2]", (g(f"motor{i}_pitch_acc_rms"), g(f"motor{i}_pitch_acc_max"))),
-                 (f"motor{i} clearance zm-zw [mm]", (mm(g(f"motor{i}_clearance_rms")), None))]
-    isolated = inputs["motor"] == "isolated"    # car body and frames at rest: no rows
-    rows += [] if isolated else [
-        ("car body vertical acc [m/s2]", (g("carbody_z_acc_rms"), g("carbody_z_acc_max"))),
-        ("car body pitch acc [rad/s2]", (g("carbody_pitch_acc_rms"), None))]
-    for j in (() if isolated else (1, 2)):
-        rows += [(f"frame{j} vertical acc [m/s2]", (g(f"frame{j}_z_acc_rms"), None)),
-                 (f"frame{j} pitch acc [rad/s2]", (g(f"frame{j}_pitch_acc_rms"), None))]
-    out = _table("quantity", ("RMS", "max |.|"), rows)
-    wheels = not isolated and g("wheel1_force_std") is not None
-    if wheels:
-        kn = lambda v: None if v is None else v / 1e3                  # noqa: E731
-        out += _table("wheel-rail force [kN]", ("std", "min", "max"),
-                      [(f"wheel{i}", (kn(g(f"wheel{i}_force_std")), kn(g(f"wheel{i}_force_min")),
-                                      kn(g(f"wheel{i}_force_max")))) for i in range(1, 5)])
-        loss = g("contact_loss_steps")
-        out.append(f"  static wheel load P0 = {m['static_wheel_load'] / 1e3:.2f} kN"
-                   + (f", steps with contact loss: {loss}" if loss is not None else ""))
-        out += _table("ride comfort (vertical)", [_POINT_LABEL[p] for p in CARBODY_POINTS], [
-            ("acc RMS [m/s2]", [g(f"{p}_z_acc_rms") for p in CARBODY_POINTS]),
-            ("acc max |.| [m/s2]", [g(f"{p}_z_acc_max") for p in CARBODY_POINTS]),
-            ("Sperling W_z [-]", [g(f"{p}_sperling_z") for p in CARBODY_POINTS]),
-            ("ISO 2631 a_w,z [m/s2]", [g(f"{p}_iso2631_z") for p in CARBODY_POINTS])])
-        safety = [("unloading (P0-P)/P0 max [-]", [g(f"wheel{i}_unloading_max") for i in range(1, 5)]),
-                  ("contact-loss probability [-]",      # the spectral engine's Gaussian estimate
-                   [g(f"wheel{i}_contact_loss_probability") for i in range(1, 5)])]
-        safety = [(label, v) for label, v in safety if any(x is not None for x in v)]
-        if safety:
-            out += _table("running safety", [f"wheel{i}" for i in range(1, 5)], safety)
-    motor_rows = []
-    rotor = g("motor1_eccentricity_ratio_max") is not None or g("rotor1_z_acc_rms") is not None
-    if rotor:           # a separate rotor (docs/motor-rotor.md): the real gap at the bearings
-        mm = lambda v: None if v is None else 1e3 * v                      # noqa: E731
-        motor_rows += [
-            ("rotor vertical acc RMS [m/s2]", [g(f"rotor{i}_z_acc_rms") for i in range(1, 5)]),
-            (f"eccentricity/g0 max, g0 {params.g0 * 1e3:g} mm [-]",
-             [g(f"motor{i}_eccentricity_ratio_max") for i in range(1, 5)]),
-            ("air gap min [mm]", [mm(g(f"motor{i}_air_gap_min")) for i in range(1, 5)])]
-        for tag in ("outer", "inner"):
-            motor_rows.append((f"bearing {tag} force RMS [N]",
-                               [g(f"motor{i}_bearing_{tag}_force_rms") for i in range(1, 5)]))
-            motor_rows.append((f"bearing {tag} P_eq ISO 281 [N]",
-                               [g(f"motor{i}_bearing_{tag}_equivalent_load") for i in range(1, 5)]))
-        motor_rows += [("coupling force RMS [N]", [g(f"motor{i}_coupling_force_rms") for i in range(1, 5)]),
-                       ("magnetic pull RMS [N]", [g(f"motor{i}_ump_force_rms") for i in range(1, 5)])]
-    elif g("motor1_air_gap_ratio_max") is not None:
-        if params.g0 != Parameters().g0:       # a gap the user set: the ratio means something
-            motor_rows.append((f"|zm-zw|/g0 max, g0 {params.g0 * 1e3:g} mm [-]",
-                               [g(f"motor{i}_air_gap_ratio_max") for i in range(1, 5)]))
-        else:
-            # the default g0 is a placeholder (the paper gives none): print the displacement
-            motor_rows.append(("|zm-zw| max [mm]", [1e3 * params.g0 * g(f"motor{i}_air_gap_ratio_max")
-                                                    for i in range(1, 5)]))
-    hung = (("km1", "Km1 hanger"), ("km2", "Km2 hanger"))
+@dataclass(frozen=True)
+class Row:
+    """A row of the summary: ``keys`` are metric keys, one per column, or one template with
+    ``{c}`` for the section's column values; values are converted from the catalogue's SI unit
+    to ``unit`` (shown in brackets unless the section's title has it). ``repeat``: one row per
+    index ``{i}`` (1-4) or ``{j}`` (1-2) in the label and keys. ``when``: a condition of the run
+    (_CONDITIONS); ``hide_empty``: left out when every value is None; ``times_g0``: the value
+    times the air gap g0 (a ratio shown as a displacement, SI unit m)."""
+    label: str
+    unit: str
+    keys: tuple
+    repeat: str = ""
+    when: str = "always"
+    hide_empty: bool = False
+    times_g0: bool = False
+
+
+@dataclass(frozen=True)
+class Section:
+    title: str
+    columns: tuple              # column headings
+    values: tuple = ()          # what ``{c}`` stands for in each column (column-indexed rows)
+    rows: tuple = ()
+    when: str = "always"
+    unit_in_title: bool = False
+    hide_empty: bool = False    # left out when none of its rows has a value
+    footer: Callable | None = None    # footer(metrics) -> a line below the section
+
+
+_MOTORS, _WHEELS = tuple(range(1, 5)), tuple(range(1, 5))
+_TAGS = (("km1", "Km1 hanger"), ("km2", "Km2 hanger"))
+
+
+def _motor_health_rows() -> tuple:
+    rows = [Row("rotor vertical acc RMS", "m/s2", ("rotor{c}_z_acc_rms",), when="rotor"),
+            Row("eccentricity/g0 max, g0 {g0_mm:g} mm", "-", ("motor{c}_eccentricity_ratio_max",),
+                when="rotor"),
+            Row("air gap min", "mm", ("motor{c}_air_gap_min",), when="rotor")]
+    for tag in ("outer", "inner"):
+        rows += [Row(f"bearing {tag} force RMS", "N", (f"motor{{c}}_bearing_{tag}_force_rms",),
+                     when="rotor"),
+                 Row(f"bearing {tag} P_eq ISO 281", "N",
+                     (f"motor{{c}}_bearing_{tag}_equivalent_load",), when="rotor")]
+    rows += [Row("coupling force RMS", "N", ("motor{c}_coupling_force_rms",), when="rotor"),
+             Row("magnetic pull RMS", "N", ("motor{c}_ump_force_rms",), when="rotor"),
+             # the default g0 is a placeholder (the paper gives none): the displacement itself
+             Row("|zm-zw|/g0 max, g0 {g0_mm:g} mm", "-", ("motor{c}_air_gap_ratio_max",),
+                 when="g0_given", hide_empty=True),
+             Row("|zm-zw| max", "mm", ("motor{c}_air_gap_ratio_max",), when="g0_placeholder",
+                 hide_empty=True, times_g0=True)]
     # with a separate rotor the paper's bearing Kmb is gone: its bearings have the rows above
-    for tag, label in hung if rotor else hung + (("bearing", "bearing"),):
-        motor_rows.append((f"{label} force std [N]", [g(f"motor{i}_{tag}_force_std") for i in range(1, 5)]))
-        if g(f"motor1_{tag}_force_max") is not None:
-            motor_rows.append((f"{label} force max |.| [N]",
-                               [g(f"motor{i}_{tag}_force_max") for i in range(1, 5)]))
-    for tag, label in (("km1", "Km1 hanger"), ("km2", "Km2 hanger")):   # fatigue (mbs.analysis.fatigue)
-        for suffix, m_label in (("del", "m=5"), ("del_m3", "m=3")):
-            values = [g(f"motor{i}_{tag}_force_{suffix}") for i in range(1, 5)]
-            if any(v is not None for v in values):
-                motor_rows.append((f"{label} DEL {m_label} [N]", values))
-        values = [g(f"motor{i}_{tag}_travel_rms") for i in range(1, 5)]
-        if any(v is not None for v in values):
-            motor_rows.append((f"{label} travel RMS [mm]", [None if v is None else 1e3 * v for v in values]))
-    out += _table("motor health", [f"motor{i}" for i in range(1, 5)], motor_rows)
-    if not rotor and g("motor1_air_gap_ratio_max") is not None and params.g0 == Parameters().g0:
+    for tag, label in _TAGS + (("bearing", "bearing"),):
+        when = "no_rotor" if tag == "bearing" else "always"
+        rows += [Row(f"{label} force std", "N", (f"motor{{c}}_{tag}_force_std",), when=when),
+                 Row(f"{label} force max |.|", "N", (f"motor{{c}}_{tag}_force_max",), when=when,
+                     hide_empty=True)]
+    for tag, label in _TAGS:                  # fatigue (mbs.analysis.fatigue) and travel
+        rows += [Row(f"{label} DEL m=5", "N", (f"motor{{c}}_{tag}_force_del",), hide_empty=True),
+                 Row(f"{label} DEL m=3", "N", (f"motor{{c}}_{tag}_force_del_m3",), hide_empty=True),
+                 Row(f"{label} travel RMS", "mm", (f"motor{{c}}_{tag}_travel_rms",),
+                     hide_empty=True)]
+    return tuple(rows)
+
+
+def _static_load_line(m: dict) -> str:
+    loss = m.get("contact_loss_steps")
+    return (f"  static wheel load P0 = {m['static_wheel_load'] / 1e3:.2f} kN"
+            + (f", steps with contact loss: {loss}" if loss is not None else ""))
+
+
+SECTIONS = (
+    Section("quantity", ("RMS", "max |.|"), rows=(
+        Row("motor{i} vertical acc", "m/s2", ("motor{i}_z_acc_rms", "motor{i}_z_acc_max"), "i"),
+        Row("motor{i} pitch acc", "rad/s2", ("motor{i}_pitch_acc_rms", "motor{i}_pitch_acc_max"), "i"),
+        Row("motor{i} clearance zm-zw", "mm", ("motor{i}_clearance_rms", None), "i"),
+        Row("car body vertical acc", "m/s2", ("carbody_z_acc_rms", "carbody_z_acc_max"),
+            when="vehicle"),
+        Row("car body pitch acc", "rad/s2", ("carbody_pitch_acc_rms", None), when="vehicle"),
+        Row("frame{j} vertical acc", "m/s2", ("frame{j}_z_acc_rms", None), "j", when="vehicle"),
+        Row("frame{j} pitch acc", "rad/s2", ("frame{j}_pitch_acc_rms", None), "j", when="vehicle"))),
+    Section("wheel-rail force [kN]", ("std", "min", "max"), when="wheels", unit_in_title=True,
+            footer=_static_load_line,
+            rows=(Row("wheel{i}", "kN", ("wheel{i}_force_std", "wheel{i}_force_min",
+                                         "wheel{i}_force_max"), "i"),)),
+    Section("ride comfort (vertical)", ("centre", "bogie1", "bogie2"), CARBODY_POINTS,
+            when="wheels", rows=(
+                Row("acc RMS", "m/s2", ("{c}_z_acc_rms",)),
+                Row("acc max |.|", "m/s2", ("{c}_z_acc_max",)),
+                Row("Sperling W_z", "-", ("{c}_sperling_z",)),
+                Row("ISO 2631 a_w,z", "m/s2", ("{c}_iso2631_z",)))),
+    Section("running safety", tuple(f"wheel{i}" for i in _WHEELS), _WHEELS, when="wheels",
+            hide_empty=True, rows=(
+        Row("unloading (P0-P)/P0 max", "-", ("wheel{c}_unloading_max",), hide_empty=True),
+        # the spectral engine's Gaussian estimate
+        Row("contact-loss probability", "-", ("wheel{c}_contact_loss_probability",),
+            hide_empty=True))),
+    Section("motor health", tuple(f"motor{i}" for i in _MOTORS), _MOTORS, rows=_motor_health_rows()),
+)
+
+
+def _conditions(m: dict, inputs: dict, params: Parameters) -> dict:
+    vehicle = inputs["motor"] != "isolated"     # car body and frames at rest: no rows
+    rotor = m.get("motor1_eccentricity_ratio_max") is not None or m.get("rotor1_z_acc_rms") is not None
+    placeholder = params.g0 == Parameters().g0  # a gap the user set: the ratio means something
+    return {"always": True, "vehicle": vehicle, "wheels": vehicle and m.get("wheel1_force_std") is not None,
+            "rotor": rotor, "no_rotor": not rotor, "g0_given": not rotor and not placeholder,
+            "g0_placeholder": not rotor and placeholder}
+
+
+def _row_values(row: Row, section: Section, m: dict, params: Parameters, index: int | None):
+    keys = ([row.keys[0].replace("{c}", str(c)) for c in section.values]
+            if section.values else list(row.keys))
+    if index is not None:
+        keys = [k if k is None else k.replace(f"{{{row.repeat}}}", str(index)) for k in keys]
+    values = []
+    for key in keys:
+        v = None if key is None else m.get(key)
+        if v is not None:
+            si = "m" if row.times_g0 else (outputs.unit_of(key) or "-")
+            v = (v * params.g0 if row.times_g0 else v) / outputs.factor(si, row.unit)
+        values.append(v)
+    return values
+
+
+def _groups(rows) -> list:
+    """Consecutive rows with the same ``repeat`` as one group: a repeated group is printed
+    index by index (motor1's rows, then motor2's ...)."""
+    groups = []
+    for row in rows:
+        if groups and groups[-1][0] == row.repeat:
+            groups[-1][1].append(row)
+        else:
+            groups.append((row.repeat, [row]))
+    return groups
+
+
+def _section_rows(section: Section, m: dict, params: Parameters, cond: dict) -> list:
+    out = []
+    unit = (lambda row: "") if section.unit_in_title else (lambda row: f" [{row.unit}]")
+    for repeat, rows in _groups(r for r in section.rows + _registered_rows(section) if cond[r.when]):
+        for index in {"i": _MOTORS, "j": (1, 2)}.get(repeat, (None,)):
+            for row in rows:
+                values = _row_values(row, section, m, params, index)
+                if row.hide_empty and all(v is None for v in values):
+                    continue
+                label = row.label.format(i=index, j=index, g0_mm=params.g0 * 1e3)
+                out.append((label + unit(row), values))
+    return out
+
+
+def _registered_rows(section: Section) -> tuple:
+    """Rows of metrics added through the catalogue (outputs.register_metric(summary=...))."""
+    out = []
+    for metric in outputs.registered_metrics():
+        if metric.summary is None or metric.summary[0] != section.title:
+            continue
+        label, unit = metric.summary[1], metric.summary[2]
+        key = metric.pattern.replace("{i}", "{c}") if section.values else metric.pattern
+        keys = (key,) if section.values else (key,) + (None,) * (len(section.columns) - 1)
+        out.append(Row(label, unit, keys, hide_empty=True))
+    return tuple(out)
+
+
+def table(m: dict, inputs: dict, params: Parameters) -> list[str]:
+    """The body of the summary from a metrics dict (keys of Result.metrics / SpectralResult.metrics),
+    laid out by SECTIONS with the units of the output catalogue (mbs.analysis.outputs)."""
+    cond = _conditions(m, inputs, params)
+    out = []
+    for section in SECTIONS:
+        if not cond[section.when]:
+            continue
+        rows = _section_rows(section, m, params, cond)
+        if rows or not section.hide_empty:
+            out += _table(section.title, section.columns, rows)
+        if section.footer is not None:
+            out.append(section.footer(m))
+    if cond["g0_placeholder"] and m.get("motor1_air_gap_ratio_max") is not None:
         out.append("  (air-gap ratio |zm-zw|/g0: set the motor's air gap, --set g0=..., to have it "
                    "printed; docs/indices.md)")
     return out
+

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 from .api import BATCH_CHUNK, evaluate_batch, paired_rms, paired_signals, psd, solve
 from .inputs import frequency_grid, input_psd, polygon_inputs
-from .linear import (LINEAR_SYMBOLS, UNITS, LinearVehicle, _design_split, _linear_cached,
+from .linear import (LINEAR_SYMBOLS, LinearVehicle, _design_split, _linear_cached,
                      linear_vehicle, output_rows)
 from .receptance import (RECEPTANCE_DT, RECEPTANCE_LENGTH, RECEPTANCE_POSITIONS,
                          RECEPTANCE_RESOLUTION, RECEPTANCE_VERSION, _MEMORY, Receptance, cache_dir,

@@ -7,47 +7,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...analysis import motor_health, rotor_health
+from ...analysis import motor_health, outputs, rotor_health
 from ...physics.scenario import Scenario
 from ...physics.parameters import Parameters
-from ...physics.vehicle import (COORDS, build_vehicle, carbody_point_weights, floor_points,
-                         frame_point_weights, hanger_frame_points, symmetry_basis)
+from ...physics.vehicle import COORDS, build_vehicle, symmetry_basis
 
-# Output rows: metric key -> (coordinate combination over the full coordinates, derivative order).
-# The motor suspension forces k (w.x) + c (w.v) and the hanger travel w.x are added per design
-# from the same connectors (LinearVehicle.forces, LinearSystem).
+
 def output_rows(p: Parameters, coords: tuple = COORDS) -> dict:
-    rows = {}
-    idx = {c: i for i, c in enumerate(coords)}
-    def e(*pairs):
-        v = np.zeros(len(coords))
-        for name, s in pairs:
-            v[idx[name]] += s
-        return v
-    for i in range(1, 5):
-        rows[f"motor{i}_z_acc"] = (e((f"zm{i}", 1.0)), 2)
-        rows[f"motor{i}_pitch_acc"] = (e((f"bm{i}", 1.0)), 2)
-        rows[f"motor{i}_clearance"] = (e((f"zm{i}", 1.0), (f"zw{i}", -1.0)), 0)
-    rows["carbody_z_acc"] = (carbody_point_weights(p, 0.0, coords), 2)   # floor at the centre
-    rows["carbody_pitch_acc"] = (e(("bc", 1.0)), 2)
-    for j in (1, 2):
-        rows[f"frame{j}_z_acc"] = (e((f"zt{j}", 1.0)), 2)
-        rows[f"frame{j}_pitch_acc"] = (e((f"bt{j}", 1.0)), 2)
-    for point, x in floor_points(p).items():
-        rows[f"{point}_z_acc"] = (carbody_point_weights(p, x, coords), 2)
-    for point, (j, x) in hanger_frame_points(p).items():       # the frame where the hangers act
-        rows[f"{point}_z_acc"] = (frame_point_weights(j, x, coords), 2)
-    if "zr1" in idx:                                            # separate rotors
-        for i in range(1, 5):
-            rows[f"rotor{i}_z_acc"] = (e((f"zr{i}", 1.0)), 2)
-            rows[f"rotor{i}_pitch_acc"] = (e((f"br{i}", 1.0)), 2)
-        for name, w in rotor_health.eccentricity_weights(p, coords).items():
-            rows[name] = (w, 0)
-    return rows
-
-
-UNITS = {"acc": "m/s²", "pitch_acc": "rad/s²", "clearance": "m", "force": "N"}
-
+    """{signal name: (w over the full coordinates, derivative order)}: the spectral engine's
+    outputs that are fixed combinations of the coordinates, the catalogue's spectral subset of
+    ``mbs.analysis.outputs.linear_signals``. The motor suspension forces k (w.x) + c (w.v) and
+    the hanger travel w.x are added per design from the same connectors (LinearVehicle.forces,
+    LinearSystem)."""
+    return {name: row for name, row in outputs.linear_signals(p, coords).items()
+            if outputs.is_spectral_signal(name)}
 
 
 LINEAR_SYMBOLS = ("Km1", "Km2", "Kmb", "Kpz", "Ksz", "Cm1", "Cm2", "Cpz", "Csz")

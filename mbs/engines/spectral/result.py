@@ -1,4 +1,5 @@
-"""SpectralResult: the variances of the linearised model's outputs, their metrics, summary and plots."""
+"""SpectralResult: the variances of the linearised model's outputs, their metrics and summary
+(plots: mbs.analysis.plots)."""
 from __future__ import annotations
 
 import json
@@ -7,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...analysis import comfort, fatigue, motor_health
+from ...analysis import comfort, fatigue, motor_health, outputs
 from ...util.errors import ParameterError
 from ...physics.vehicle import CARBODY_POINTS
 
@@ -54,8 +55,7 @@ class SpectralResult:
     def metrics(self) -> dict:
         m = {}
         for name in self.spectra:
-            key = f"{name}_std" if name.endswith("_force") else f"{name}_rms"
-            m[key] = math.sqrt(self.variance(name))
+            m[outputs.spectral_key(name)] = math.sqrt(self.variance(name))
         hangers = [name for name in self.spectra if motor_health.is_hanger_force(name)]
         if hangers:                      # all hangers' DELs in one vectorised call
             for suffix, v in self.force_dels(hangers).items():
@@ -73,6 +73,7 @@ class SpectralResult:
                     m[f"wheel{i}_contact_loss_probability"] = (
                         0.5 * math.erfc(self.static_wheel_load / (sigma * math.sqrt(2.0)))
                         if sigma > 0 else 0.0)
+        m.update(outputs.extra_metrics(self, outputs.SPECTRAL))
         return m
 
     def force_dels(self, names) -> dict:
@@ -111,7 +112,9 @@ class SpectralResult:
         return self.omega / (2 * np.pi), 2 * np.pi * self.spectra[name]
 
     def to_dict(self) -> dict:
-        return {"engine": self.engine, "inputs": self.inputs, "metrics": self.metrics(),
+        metrics = self.metrics()
+        return {"engine": self.engine, "inputs": self.inputs, "metrics": metrics,
+                "units": outputs.units(metrics),
                 "wall_time_s": self.wall_time_s, "warnings": list(self.warnings),
                 "outside_validity": bool(self.warnings),
                 "note": "spectral engine: expected RMS of the linearised model; maxima are not "
@@ -139,38 +142,6 @@ class SpectralResult:
         return "\n".join(lines)
 
     def plot(self, path, motor: int = 1) -> None:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        names = [f"motor{motor}_z_acc", f"motor{motor}_pitch_acc", f"motor{motor}_clearance",
-                 "carbody_z_acc", "carbody_bogie1_z_acc"] + ([f"wheel{motor}_force"] if f"wheel{motor}_force" in self.spectra else [])
-        fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.4 * len(names)), constrained_layout=True)
-        for name, ax in zip(names, np.atleast_1d(axes)):
-            # (unit shown, factor from SI, band in Hz), as the time-domain plot
-            unit, k, band = ((("kN", 1e-3, (0.0, 400.0)) if name.endswith("_force") else
-                              ("mm", 1e3, (0.0, 300.0)) if name.endswith("clearance") else
-                              ("rad/s²", 1.0, (0.0, 300.0)) if "pitch" in name else
-                              ("m/s²", 1.0, (0.5, 40.0)) if name.startswith("carbody") else
-                              ("m/s²", 1.0, (0.0, 300.0))))
-            f, S = self.psd(name)
-            inside = (f >= band[0]) & (f <= band[1])
-            ax.semilogy(f[inside], k * k * S[inside], lw=0.8)
-            peak = float(np.max(k * k * S[inside], initial=0.0))
-            if peak > 0:     # eight decades below the peak are readable
-                ax.set_ylim(peak * 1e-8, peak * 3)
-            if inside.any():                # the frequency grid ends with the input's band
-                ax.set_xlim(band[0], min(band[1], float(f[inside].max())))
-            ax.set_ylabel(f"{name}\nPSD [({unit})²/Hz]")
-            ax.grid(alpha=0.3, which="both")
-            line = abs(self.lines[name])
-            ax.set_title(f"expected RMS {k * math.sqrt(self.variance(name)):.4g} {unit}; unbalance "
-                         f"line: amplitude {k * line:.3g} {unit} at "
-                         f"{self.inputs['rotor_speed'] / (2 * np.pi):.1f} Hz", fontsize=9)
-        np.atleast_1d(axes)[-1].set_xlabel("f [Hz]")
-        from ...analysis.summary import setting
-        fig.suptitle(f"spectral: {self.inputs['speed_kmh']} km/h, {setting(self.inputs)}", fontsize=10)
-        from ...util.fileio import atomic_path
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=110)
-        plt.close(fig)
-
+        """PSDs of motor ``motor``, the car body and the wheel force (mbs.analysis.plots)."""
+        from ...analysis.plots import plot_spectral
+        plot_spectral(self, path, motor)
