@@ -1,0 +1,399 @@
+"""The Newmark engine stepped in chunks, with the eight hanger dampers' coefficients as inputs.
+
+``NewmarkStepper(scenario)`` builds the coupled model once; ``advance(n_steps, c_dampers)`` then
+marches ``n_steps`` Newmark steps (``scenario.dt`` each) of ``mbs.engines.newmark`` with the
+dampers Cm1, Cm2 of every motor (``HANGERS``: motor1 km1, motor1 km2, motor2 km1, ...) set to
+``c_dampers`` (N s/m) instead of the scenario's, and returns the sensors at the end (``SENSORS``).
+The damping stays implicit: a coefficient change rebuilds the vehicle's Newmark iteration arrays
+(Kv_eff^-1 M, Kv_eff^-1 C, ...; the 18 x 18 vehicle part only, the track's inverse is untouched)
+and the step is the engine's own kernel ``_march``, so a constant coefficient equal to the
+scenario's reproduces ``newmark.solve`` (to rounding: C is re-summed from its connectors).
+
+An actuator lag ``lag_s`` > 0 makes each coefficient follow its command as a first-order system,
+updated every Newmark step with the exact decay exp(-dt / lag_s); ``force`` (N, per hanger)
+adds an active force along each hanger with the same lag (positive: it lengthens the hanger,
+i.e. pushes the motor down, z positive down), held over a Newmark step.
+
+The state lives in flat arrays (the vehicle's q, v, a, the track's work-layout state, the
+contact forces, the lagged coefficients and forces) and the whole chunk is one compiled call
+(``_advance``), so that a kernel over N vehicles can loop over stacked copies of the same
+arrays. The histories of the whole run are kept (``result()`` gives the project's Result).
+"""
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+
+from ..analysis.results import Result, make_result
+from ..physics.scenario import Scenario, build
+from ..physics.track_basis import FAST
+from ..physics.vehicle import WHEEL_FRAME, frame_point_weights, hanger_frame_points
+from ..util.blas import single_thread
+from ..util.errors import ParameterError, SolverError
+from . import newmark
+
+HANGERS = tuple((i, h) for i in range(1, 5) for h in ("km1", "km2"))   # damper order
+N_DAMPERS = len(HANGERS)
+# the sensor vector of ``advance``: name, unit; blocks of 4 (motors) or 8 (hangers)
+SENSORS = (tuple((f"motor{i}_z_acc", "m/s2") for i in range(1, 5))
+           + tuple((f"motor{i}_pitch_acc", "rad/s2") for i in range(1, 5))
+           + tuple((f"frame{WHEEL_FRAME[i - 1]}_motor{i}_{h}_z_acc", "m/s2") for i, h in HANGERS)
+           + tuple((f"motor{i}_{h}_stroke", "m") for i, h in HANGERS)
+           + tuple((f"motor{i}_{h}_stroke_vel", "m/s") for i, h in HANGERS))
+N_SENSORS = len(SENSORS)
+# per-chunk mean squares returned in ``Chunk.mean_square``: motor bounce acc (mean over the
+# 4 motors), motor pitch acc, frame acc at the 8 hanger points, over the chunk's Newmark steps
+MEAN_SQUARES = ("motor_z_acc", "motor_pitch_acc", "frame_hanger_acc")
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, Kinv, C):
+    """The vehicle's Newmark iteration arrays for hanger damping c (8,): C = C0 + Wh^T diag(c) Wh
+    (C0: the scenario's C, c: the change from the scenario's coefficients, so that c = 0 gives
+    its C bit for bit),
+    Kinv = (K + a0 M + a1 C)^-1, Av = Kinv M, Bv = Kinv C, gv = Kinv f_load, uv = Kinv fu,
+    Gv = Kinv W^T, Hv = W Gv (W picks the wheel coordinates ``wheel``). In place."""
+    nv = KaM.shape[0]
+    for i in range(nv):
+        for j in range(nv):
+            acc = C0[i, j]
+            for h in range(Wh.shape[0]):
+                acc += c[h] * Wh[h, i] * Wh[h, j]
+            C[i, j] = acc
+    A = KaM + a1 * C
+    Kinv[:, :] = np.linalg.inv(A)
+    # M is diagonal (masses and inertias, checked at construction); C is sparse
+    for i in range(nv):
+        for j in range(nv):
+            Av[i, j] = Kinv[i, j] * M[j, j]
+            Bv[i, j] = 0.0
+    for k in range(nv):
+        for j in range(nv):
+            ckj = C[k, j]
+            if ckj != 0.0:
+                for i in range(nv):
+                    Bv[i, j] += Kinv[i, k] * ckj
+    for i in range(nv):
+        g = 0.0
+        u = 0.0
+        for j in range(nv):
+            g += Kinv[i, j] * f_load[j]
+            u += Kinv[i, j] * fu[j]
+        gv[i] = g
+        uv[i] = u
+    for w in range(wheel.shape[0]):
+        for i in range(nv):
+            Gv[i, w] = Kinv[i, wheel[w]]
+    for w in range(wheel.shape[0]):
+        for v in range(wheel.shape[0]):
+            Hv[w, v] = Gv[wheel[w], v]
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _advance(n0, n_steps, c_cmd, u_cmd, decay, c_state, u_state, c_ref, dc, ref, active, stale,
+             KaM, C0, Wh, a1, M, fg, fu, Fw, S, Whq, q_ref,
+             Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
+             c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
+             has_contact, G, tol, qv, vv, av, qt, vt, at, P,
+             out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq):
+    """March n_steps Newmark steps from step n0 with the hanger dampers commanded to c_cmd (8,)
+    and the active forces to u_cmd (8,) (used if ``active``), each lagged by ``decay`` =
+    exp(-dt / lag) per step (0: no lag). c_state, u_state are the lagged values (in place);
+    ``stale`` (1,) says the iteration arrays do not match c_state. Fills ``sensors`` (the
+    SENSORS vector at the last step) and ``msq`` (MEAN_SQUARES over the steps; msq[3]: the
+    smallest contact force seen). Returns the step reached (n0 + n_steps on success)."""
+    nh = c_state.shape[0]
+    nv = qv.shape[0]
+    nm = S.shape[0] // 2
+    for k in range(3):
+        msq[k] = 0.0
+    msq[3] = np.inf
+    for n in range(n0, n0 + n_steps):
+        changed = stale[0]
+        for h in range(nh):
+            new = c_cmd[h] + (c_state[h] - c_cmd[h]) * decay
+            if new != c_state[h]:
+                changed = True
+            c_state[h] = new
+            if active:
+                u_state[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * decay
+        if active:
+            for i in range(nv):
+                acc = fg[i]
+                for h in range(nh):
+                    acc -= Wh[h, i] * u_state[h]   # the force lengthening hanger h: -Wh^T u
+                f_load[i] = acc
+        if changed:
+            at_ref = True
+            for h in range(nh):
+                dc[h] = c_state[h] - c_ref[h]
+                if dc[h] != 0.0:
+                    at_ref = False
+            if at_ref:
+                # the scenario's own coefficients: newmark.solve's arrays, bit for bit
+                Av[:, :] = ref[0]
+                Bv[:, :] = ref[1]
+                Kinv[:, :] = ref[2]
+                Gv[:, :] = ref[3]
+                Hv[:, :] = ref[4]
+                gv[:] = ref[5][:, 0]
+                uv[:] = ref[6][:, 0]
+                if active:
+                    _matvec_into(Kinv, f_load, gv)
+            else:
+                _rebuild(KaM, C0, Wh, dc, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv,
+                         Kinv, C)
+            stale[0] = False
+        elif active:
+            _matvec_into(Kinv, f_load, gv)
+        done = newmark._march(n, n + 1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
+                              wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
+                              tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr)
+        if done != n + 1:
+            return n
+        out_c[n + 1] = c_state
+        out_u[n + 1] = u_state
+        for m in range(nm):
+            msq[0] += av[S[m, 0]] ** 2 / nm
+            msq[1] += av[S[m, 1]] ** 2 / nm
+        for h in range(nh):
+            acc = 0.0
+            for i in range(nv):
+                acc += Fw[h, i] * av[i]
+            msq[2] += acc * acc / nh
+        for w in range(4):
+            msq[3] = min(msq[3], P[w])
+    for k in range(3):
+        msq[k] /= n_steps
+    # the sensors at the last step
+    for m in range(nm):
+        sensors[m] = av[S[m, 0]]
+        sensors[nm + m] = av[S[m, 1]]
+    for h in range(nh):
+        fa = 0.0
+        st = 0.0
+        sv = 0.0
+        for i in range(nv):
+            fa += Fw[h, i] * av[i]
+            st += Whq[h, i] * (qv[i] - q_ref[i])
+            sv += Whq[h, i] * vv[i]
+        sensors[2 * nm + h] = fa
+        sensors[2 * nm + nh + h] = st
+        sensors[2 * nm + 2 * nh + h] = sv
+    return n0 + n_steps
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _matvec_into(A, x, out):
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(A.shape[1]):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+class Chunk:
+    """What ``advance`` returns: ``sensors`` (N_SENSORS,) at the chunk's last step (SENSORS),
+    ``mean_square`` (3,) of MEAN_SQUARES over its steps, ``min_contact_force`` (N, the smallest
+    of the four wheels' over the chunk: 0 means contact loss), ``step`` reached, ``t`` (s)."""
+    __slots__ = ("sensors", "mean_square", "min_contact_force", "step", "t")
+
+    def __init__(self, sensors, mean_square, min_contact_force, step, t):
+        self.sensors, self.mean_square = sensors, mean_square
+        self.min_contact_force, self.step, self.t = min_contact_force, step, t
+
+
+class NewmarkStepper:
+    """The Newmark engine for one Scenario, advanced in chunks with the hanger dampers'
+    coefficients (and optionally active hanger forces) as inputs. ``scenario.duration`` fixes
+    the run's length (the excitation is precomputed); ``scenario.motor`` must be "elastic"
+    (the lumped motor has no hangers).
+
+        st = NewmarkStepper(Scenario(duration=2.5, seed=3))
+        st.reset()
+        chunk = st.advance(4, np.full(8, 2e3))        # 2 ms with every damper at 2 kN s/m
+        res = st.result()                            # the Result from t = 0 to the step reached
+    """
+
+    def __init__(self, scenario: Scenario, model=None):
+        if scenario.motor != "elastic":
+            raise ParameterError(f"the stepper needs the hanger dampers: motor must be 'elastic', "
+                                 f"got {scenario.motor!r}")
+        self.scenario = sc = scenario
+        if model is None:
+            # as simulate() builds it: BLAS on one thread gives the same rounding
+            with single_thread():
+                model = build(scenario)
+        self.model = model
+        veh, trk = model.vehicle, model.track
+        self.dt = sc.dt
+        self.c = newmark.newmark_constants(sc.dt, sc.newmark_beta, sc.newmark_gamma)
+        a0, a1 = self.c[0], self.c[1]
+        nv = veh.n
+        cons = {(con.kind, con.index): con for con in veh.connectors}
+        hangers = [cons[(h, i)] for i, h in HANGERS]
+        self.Wh = np.ascontiguousarray([con.w for con in hangers])        # (8, nv) elongations
+        self.c_passive = np.array([con.c for con in hangers])             # N s/m
+        self.C0 = np.ascontiguousarray(veh.C)          # with the scenario's dampers c_passive
+        self.KaM = np.ascontiguousarray(veh.K + a0 * veh.M)
+        self.a1 = a1
+        self.M = np.ascontiguousarray(veh.M)
+        if np.count_nonzero(self.M - np.diag(np.diag(self.M))):
+            raise ValueError("the stepper expects a diagonal vehicle mass matrix")
+        self.fg = np.ascontiguousarray(veh.f_gravity, dtype=float)
+        self.fu = np.ascontiguousarray(veh.f_unbalance, dtype=float)
+        W = veh.wheel
+        # newmark.solve's arrays for the scenario's own dampers, computed as it does (numpy):
+        # the rebuilt ones differ by rounding, which the accelerations (a0 (x - q) with
+        # q ~ 0.6 m of static sag) turn into ~1e-9 m/s2 of noise
+        Kv_inv = np.linalg.inv(veh.K + a0 * veh.M + a1 * veh.C)
+        Gv = Kv_inv @ np.ascontiguousarray(W).T
+        self._ref = (np.ascontiguousarray(Kv_inv @ veh.M), np.ascontiguousarray(Kv_inv @ veh.C),
+                     Kv_inv, np.ascontiguousarray(Gv), np.ascontiguousarray(W @ Gv),
+                     (Kv_inv @ veh.f_gravity)[:, None],
+                     (Kv_inv @ veh.f_unbalance.astype(float))[:, None])
+        self.wheel = np.array([int(np.argmax(row)) for row in W], dtype=np.int64)
+        if model.has_contact and not np.array_equal(W, np.eye(nv)[self.wheel]):
+            raise ValueError("the Newmark engine expects each contact on one wheelset coordinate")
+        names = veh.names
+        # T maps q to the full coordinates; elastic: T = I, so q indexes the full coordinates
+        self.S = np.array([[names.index(f"zm{i}"), names.index(f"bm{i}")] for i in range(1, 5)],
+                          dtype=np.int64)
+        p = sc.params
+        points = hanger_frame_points(p)
+        self.Fw = np.ascontiguousarray(
+            [frame_point_weights(*points[f"frame{WHEEL_FRAME[i - 1]}_motor{i}_{h}"], veh.coords) @ veh.T
+             for i, h in HANGERS])
+        if trk is not None:
+            b = trk.basis
+            self._inv = b.inverse(a0, a1)
+            self._track_args = (trk.L, trk.mode_scale, self._inv, b.S_rail, b.S_dst)
+        else:
+            self._inv = newmark._empty_inverse()
+            self._track_args = (1.0, 0.0, self._inv, np.zeros((0, 0)), np.zeros((0, 0)))
+        self.tol = 1e-9 * model.G * model.P0 ** (2 / 3)
+        n = sc.steps
+        self.n_total = n
+        self.out_q = np.empty((n + 1, nv)); self.out_v = np.empty((n + 1, nv))
+        self.out_a = np.empty((n + 1, nv)); self.out_P = np.empty((n + 1, 4))
+        self.out_zr = np.zeros((n + 1, 4))
+        self.out_c = np.empty((n + 1, N_DAMPERS)); self.out_u = np.zeros((n + 1, N_DAMPERS))
+        # vehicle iteration arrays, rebuilt in place on a damping change
+        self._Av = np.empty((nv, nv)); self._Bv = np.empty((nv, nv)); self._Kinv = np.empty((nv, nv))
+        self._C = np.empty((nv, nv)); self._gv = np.empty(nv); self._uv = np.empty(nv)
+        self._Gv = np.empty((nv, 4)); self._Hv = np.empty((4, 4)); self._f_load = self.fg.copy()
+        self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
+        self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
+        self.reset()
+
+    def reset(self) -> np.ndarray:
+        """Back to t = 0 (static equilibrium at rest, the scenario's dampers); returns the sensors."""
+        model, trk = self.model, self.model.track
+        self.qv, self.vv = model.q0.copy(), np.zeros(self.model.vehicle.n)
+        self.av = model.initial_vehicle_acceleration()
+        self.P = model.P_init.copy()
+        if trk is not None:
+            b = trk.basis
+            self.qt = b.pack(b.to_structured(model.u0))
+            f_t = np.zeros(trk.n)
+            f_t[:trk.NM] = model.rail_modes(0).T @ model.P_init
+            self.at = b.pack(b.to_structured((f_t - trk.K @ model.u0) / np.diag(trk.M)))
+        else:
+            self.qt, self.at = np.zeros(0), np.zeros(0)
+        self.vt = np.zeros_like(self.qt)
+        self.c_state = self.c_passive.copy()
+        self.u_state = np.zeros(N_DAMPERS)
+        self._stale = np.array([True])
+        self._f_load[:] = self.fg
+        self.n = 0
+        self.out_q[0], self.out_v[0], self.out_a[0], self.out_P[0] = self.qv, self.vv, self.av, self.P
+        self.out_c[0], self.out_u[0] = self.c_state, self.u_state
+        if trk is not None:
+            self.out_zr[0] = model.rail_modes(0) @ model.u0[:trk.NM]
+        return self.sensors_now()
+
+    def sensors_now(self) -> np.ndarray:
+        """The SENSORS vector of the current state."""
+        s = np.empty(N_SENSORS)
+        nm = 4
+        s[:nm] = self.av[self.S[:, 0]]
+        s[nm:2 * nm] = self.av[self.S[:, 1]]
+        s[8:16] = self.Fw @ self.av
+        s[16:24] = self.Wh @ (self.qv - self.model.q_ref)
+        s[24:32] = self.Wh @ self.vv
+        return s
+
+    @property
+    def t(self) -> float:
+        return self.n * self.dt
+
+    @property
+    def steps_left(self) -> int:
+        return self.n_total - self.n
+
+    def advance(self, n_steps: int, c_dampers, lag_s: float = 0.0, force=None) -> Chunk:
+        """March ``n_steps`` Newmark steps with the hanger dampers commanded to ``c_dampers``
+        (N s/m, shape (8,) in HANGERS order, or (4, 2) per motor [Cm1, Cm2]), lagged by
+        ``lag_s`` (s, first order; 0: applied at once) and, if ``force`` (N, same shape) is
+        given, active hanger forces with the same lag. Raises SolverError naming the time
+        reached if a step fails."""
+        c_cmd = np.asarray(c_dampers, dtype=float).reshape(N_DAMPERS)
+        if not 1 <= n_steps <= self.steps_left:
+            raise ParameterError(f"n_steps must be in [1, {self.steps_left}] (the steps left of "
+                                 f"the {self.scenario.duration:g} s run), got {n_steps}")
+        if not np.all(np.isfinite(c_cmd)) or np.any(c_cmd < 0):
+            raise ParameterError(f"c_dampers must be finite and >= 0 N s/m, got {c_cmd}")
+        if not (np.isfinite(lag_s) and lag_s >= 0):
+            raise ParameterError(f"lag_s must be finite and >= 0 s, got {lag_s}")
+        active = force is not None
+        u_cmd = self._zero8 if not active else np.asarray(force, dtype=float).reshape(N_DAMPERS)
+        decay = float(np.exp(-self.dt / lag_s)) if lag_s > 0 else 0.0
+        m = self.model
+        done = _advance(self.n, n_steps, c_cmd, u_cmd, decay, self.c_state, self.u_state,
+                        self.c_passive, self._dc, self._ref, active,
+                        self._stale, self.KaM, self.C0, self.Wh, self.a1, self.M, self.fg,
+                        self.fu, self.Fw, self.S, self.Wh, m.q_ref,
+                        self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
+                        self._C, self._f_load,
+                        self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
+                        self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
+                        self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
+                        self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
+                        self.out_c, self.out_u, self._sensors, self._msq)
+        if done != self.n + n_steps:
+            self.n = done
+            raise SolverError(
+                "Newmark step failed (contact iteration did not converge or the state became "
+                "non-finite; try a smaller dt or check the damping)", float(m.t[done]))
+        self.n = done
+        return Chunk(self._sensors.copy(), self._msq[:3].copy(), float(self._msq[3]), done,
+                     done * self.dt)
+
+    def histories(self):
+        """(q, qd, qdd, P, zr) from t = 0 to the step reached, as ``newmark.solve`` returns them."""
+        k = self.n + 1
+        return (self.out_q[:k], self.out_v[:k], self.out_a[:k], self.out_P[:k], self.out_zr[:k])
+
+    def damping_history(self) -> np.ndarray:
+        """(steps + 1, 8) the hanger dampers' (lagged) coefficients, N s/m, per step so far."""
+        return self.out_c[:self.n + 1]
+
+    def force_history(self) -> np.ndarray:
+        """(steps + 1, 8) the active hanger forces (lagged), N, per step so far."""
+        return self.out_u[:self.n + 1]
+
+    def result(self, start: float | None = None) -> Result:
+        """The Result of the run so far (engine "newmark"), as ``simulate`` gives it: from t = 0
+        to the step reached; the whole run when it is complete."""
+        import copy
+        model = self.model
+        if self.n < self.n_total:
+            k = self.n + 1
+            model = copy.copy(model)
+            model.t, model.zv = model.t[:k], model.zv[:k]
+            model.scenario = self.scenario.replace(duration=self.n * self.dt)
+        res = make_result(model, "newmark", *self.histories(),
+                          start if start is not None else time.perf_counter())
+        return res
