@@ -9,10 +9,11 @@ The damping stays implicit: a coefficient change rebuilds the vehicle's Newmark 
 and the step is the engine's own kernel ``_march``, so a constant coefficient equal to the
 scenario's reproduces ``newmark.solve`` (to rounding: C is re-summed from its connectors).
 
-An actuator lag ``lag_s`` > 0 makes each coefficient follow its command as a first-order system,
-updated every Newmark step with the exact decay exp(-dt / lag_s); ``force`` (N, per hanger)
-adds an active force along each hanger with the same lag (positive: it lengthens the hanger,
-i.e. pushes the motor down, z positive down), held over a Newmark step.
+An actuator lag ``lag_s`` > 0 makes each coefficient follow its command as a first-order system
+(exact decay of the lag state); the coefficient applied over each Newmark step (or, with
+``lag_update="chunk"``, over the whole call) is the lagged response's mean over that interval.
+``force`` (N, per hanger) adds an active force along each hanger with the same lag (positive:
+it lengthens the hanger, i.e. pushes the motor down, z positive down).
 
 The state lives in flat arrays (the vehicle's q, v, a, the track's work-layout state, the
 contact forces, the lagged coefficients and forces) and the whole chunk is one compiled call
@@ -21,6 +22,7 @@ arrays. The histories of the whole run are kept (``result()`` gives the project'
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numba
@@ -36,6 +38,7 @@ from . import newmark
 
 HANGERS = tuple((i, h) for i in range(1, 5) for h in ("km1", "km2"))   # damper order
 N_DAMPERS = len(HANGERS)
+LAG_UPDATES = ("step", "chunk")
 # the sensor vector of ``advance``: name, unit; blocks of 4 (motors) or 8 (hangers)
 SENSORS = (tuple((f"motor{i}_z_acc", "m/s2") for i in range(1, 5))
            + tuple((f"motor{i}_pitch_acc", "rad/s2") for i in range(1, 5))
@@ -92,43 +95,49 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, K
 
 
 @numba.njit(cache=True, fastmath=FAST)
-def _advance(n0, n_steps, c_cmd, u_cmd, decay, c_state, u_state, c_ref, dc, ref, active, stale,
-             KaM, C0, Wh, a1, M, fg, fu, Fw, S, Whq, q_ref,
+def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
+             c_ref, dc, ref, active, stale,
+             KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
              Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
              c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
              has_contact, G, tol, qv, vv, av, qt, vt, at, P,
              out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq):
     """March n_steps Newmark steps from step n0 with the hanger dampers commanded to c_cmd (8,)
-    and the active forces to u_cmd (8,) (used if ``active``), each lagged by ``decay`` =
-    exp(-dt / lag) per step (0: no lag). c_state, u_state are the lagged values (in place);
-    ``stale`` (1,) says the iteration arrays do not match c_state. Fills ``sensors`` (the
-    SENSORS vector at the last step) and ``msq`` (MEAN_SQUARES over the steps; msq[3]: the
-    smallest contact force seen). Returns the step reached (n0 + n_steps on success)."""
+    and the active forces to u_cmd (8,) (used if ``active``). The lag: per block of ``hold``
+    steps the lag states c_state, u_state decay towards the command by ``decay`` = exp(-hold
+    dt / lag) (0: no lag), and the values applied over the block (c_app, u_app) are the lagged
+    response's mean over it, command + (state at the block's start - command) * ``mean_w``
+    (mean_w = lag / (hold dt) (1 - decay)). ``stale`` (1,) says the iteration arrays do not
+    match c_app. Fills ``sensors`` (the SENSORS vector at the last step) and ``msq``
+    (MEAN_SQUARES over the steps; msq[3]: the smallest contact force seen). Returns the step
+    reached (n0 + n_steps on success)."""
     nh = c_state.shape[0]
     nv = qv.shape[0]
-    nm = S.shape[0] // 2
-    for k in range(3):
-        msq[k] = 0.0
-    msq[3] = np.inf
-    for n in range(n0, n0 + n_steps):
+    nm = S.shape[0]
+    end = n0 + n_steps
+    n = n0
+    while n < end:
+        n1 = min(end, n + hold)
         changed = stale[0]
         for h in range(nh):
-            new = c_cmd[h] + (c_state[h] - c_cmd[h]) * decay
-            if new != c_state[h]:
+            new = c_cmd[h] + (c_state[h] - c_cmd[h]) * mean_w
+            if new != c_app[h]:
                 changed = True
-            c_state[h] = new
+            c_app[h] = new
+            c_state[h] = c_cmd[h] + (c_state[h] - c_cmd[h]) * decay
             if active:
+                u_app[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * mean_w
                 u_state[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * decay
         if active:
             for i in range(nv):
                 acc = fg[i]
                 for h in range(nh):
-                    acc -= Wh[h, i] * u_state[h]   # the force lengthening hanger h: -Wh^T u
+                    acc -= Wh[h, i] * u_app[h]     # the force lengthening hanger h: -Wh^T u
                 f_load[i] = acc
         if changed:
             at_ref = True
             for h in range(nh):
-                dc[h] = c_state[h] - c_ref[h]
+                dc[h] = c_app[h] - c_ref[h]
                 if dc[h] != 0.0:
                     at_ref = False
             if at_ref:
@@ -148,23 +157,31 @@ def _advance(n0, n_steps, c_cmd, u_cmd, decay, c_state, u_state, c_ref, dc, ref,
             stale[0] = False
         elif active:
             _matvec_into(Kinv, f_load, gv)
-        done = newmark._march(n, n + 1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
+        done = newmark._march(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
                               wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
                               tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr)
-        if done != n + 1:
-            return n
-        out_c[n + 1] = c_state
-        out_u[n + 1] = u_state
+        if done != n1:
+            return done
+        for k in range(n + 1, n1 + 1):
+            out_c[k] = c_app
+            out_u[k] = u_app
+        n = n1
+    # the chunk's mean squares, from the histories
+    for k in range(3):
+        msq[k] = 0.0
+    msq[3] = np.inf
+    for k in range(n0 + 1, end + 1):
+        a = out_a[k]
         for m in range(nm):
-            msq[0] += av[S[m, 0]] ** 2 / nm
-            msq[1] += av[S[m, 1]] ** 2 / nm
+            msq[0] += a[S[m, 0]] ** 2 / nm
+            msq[1] += a[S[m, 1]] ** 2 / nm
         for h in range(nh):
             acc = 0.0
             for i in range(nv):
-                acc += Fw[h, i] * av[i]
+                acc += Fw[h, i] * a[i]
             msq[2] += acc * acc / nh
         for w in range(4):
-            msq[3] = min(msq[3], P[w])
+            msq[3] = min(msq[3], out_P[k, w])
     for k in range(3):
         msq[k] /= n_steps
     # the sensors at the last step
@@ -177,12 +194,12 @@ def _advance(n0, n_steps, c_cmd, u_cmd, decay, c_state, u_state, c_ref, dc, ref,
         sv = 0.0
         for i in range(nv):
             fa += Fw[h, i] * av[i]
-            st += Whq[h, i] * (qv[i] - q_ref[i])
-            sv += Whq[h, i] * vv[i]
+            st += Wh[h, i] * (qv[i] - q_ref[i])
+            sv += Wh[h, i] * vv[i]
         sensors[2 * nm + h] = fa
         sensors[2 * nm + nh + h] = st
         sensors[2 * nm + 2 * nh + h] = sv
-    return n0 + n_steps
+    return end
 
 
 @numba.njit(cache=True, fastmath=FAST)
@@ -286,6 +303,7 @@ class NewmarkStepper:
         self._Gv = np.empty((nv, 4)); self._Hv = np.empty((4, 4)); self._f_load = self.fg.copy()
         self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
         self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
+        self._entry = None
         self.reset()
 
     def reset(self) -> np.ndarray:
@@ -303,8 +321,10 @@ class NewmarkStepper:
         else:
             self.qt, self.at = np.zeros(0), np.zeros(0)
         self.vt = np.zeros_like(self.qt)
-        self.c_state = self.c_passive.copy()
+        self.c_state = self.c_passive.copy()      # the lag's states
         self.u_state = np.zeros(N_DAMPERS)
+        self.c_app = self.c_passive.copy()        # the values applied over the last block
+        self.u_app = np.zeros(N_DAMPERS)
         self._stale = np.array([True])
         self._f_load[:] = self.fg
         self.n = 0
@@ -333,13 +353,16 @@ class NewmarkStepper:
     def steps_left(self) -> int:
         return self.n_total - self.n
 
-    def advance(self, n_steps: int, c_dampers, lag_s: float = 0.0, force=None) -> Chunk:
+    def advance(self, n_steps: int, c_dampers, lag_s: float = 0.0, force=None,
+                lag_update: str = "step") -> Chunk:
         """March ``n_steps`` Newmark steps with the hanger dampers commanded to ``c_dampers``
         (N s/m, shape (8,) in HANGERS order, or (4, 2) per motor [Cm1, Cm2]), lagged by
         ``lag_s`` (s, first order; 0: applied at once) and, if ``force`` (N, same shape) is
-        given, active hanger forces with the same lag. Raises SolverError naming the time
-        reached if a step fails."""
-        c_cmd = np.asarray(c_dampers, dtype=float).reshape(N_DAMPERS)
+        given, active hanger forces with the same lag. ``lag_update="step"`` updates the
+        lagged values every Newmark step, ``"chunk"`` once per call (held at the lag's mean
+        over the chunk: one kernel call, faster). Raises SolverError naming the time reached
+        if a step fails."""
+        c_cmd = np.ascontiguousarray(c_dampers, dtype=float).reshape(N_DAMPERS)
         if not 1 <= n_steps <= self.steps_left:
             raise ParameterError(f"n_steps must be in [1, {self.steps_left}] (the steps left of "
                                  f"the {self.scenario.duration:g} s run), got {n_steps}")
@@ -348,13 +371,24 @@ class NewmarkStepper:
         if not (np.isfinite(lag_s) and lag_s >= 0):
             raise ParameterError(f"lag_s must be finite and >= 0 s, got {lag_s}")
         active = force is not None
-        u_cmd = self._zero8 if not active else np.asarray(force, dtype=float).reshape(N_DAMPERS)
-        decay = float(np.exp(-self.dt / lag_s)) if lag_s > 0 else 0.0
+        u_cmd = (self._zero8 if not active
+                 else np.ascontiguousarray(force, dtype=float).reshape(N_DAMPERS))
+        if lag_update not in LAG_UPDATES:
+            raise ParameterError(f"lag_update must be one of {LAG_UPDATES}, got {lag_update!r}")
+        hold = 1 if lag_update == "step" else n_steps
+        if lag_s > 0:
+            decay = math.exp(-hold * self.dt / lag_s)
+            mean_w = lag_s / (hold * self.dt) * (1.0 - decay)
+        else:
+            decay = mean_w = 0.0
+        if lag_s == 0 or (np.array_equal(c_cmd, self.c_state)
+                          and np.array_equal(u_cmd, self.u_state)):
+            hold = n_steps          # nothing moves within the chunk: one kernel call
         m = self.model
-        done = _advance(self.n, n_steps, c_cmd, u_cmd, decay, self.c_state, self.u_state,
-                        self.c_passive, self._dc, self._ref, active,
-                        self._stale, self.KaM, self.C0, self.Wh, self.a1, self.M, self.fg,
-                        self.fu, self.Fw, self.S, self.Wh, m.q_ref,
+        args = (self.n, n_steps, hold, c_cmd, u_cmd, decay, mean_w, self.c_state,
+                        self.u_state, self.c_app, self.u_app, self.c_passive, self._dc,
+                        self._ref, active, self._stale, self.KaM, self.C0, self.Wh, self.a1,
+                        self.M, self.fg, self.fu, self.Fw, self.S, m.q_ref,
                         self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
                         self._C, self._f_load,
                         self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
@@ -362,6 +396,7 @@ class NewmarkStepper:
                         self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
                         self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
                         self.out_c, self.out_u, self._sensors, self._msq)
+        done = self._call(args)
         if done != self.n + n_steps:
             self.n = done
             raise SolverError(
@@ -371,13 +406,28 @@ class NewmarkStepper:
         return Chunk(self._sensors.copy(), self._msq[:3].copy(), float(self._msq[3]), done,
                      done * self.dt)
 
+    def _call(self, args):
+        """_advance(*args). The first call goes through numba's dispatcher (compiling or loading
+        the kernel); later ones call the compiled entry point of the same argument types
+        directly, which skips the dispatcher's type resolution of the ~70 arguments (the
+        track's inverse alone, a named tuple of 15 arrays, costs ~5 us a call)."""
+        if self._entry is None:
+            done = _advance(*args)
+            sig = tuple(_advance.typeof_pyval(a) for a in args)
+            cres = _advance.overloads.get(sig)
+            if cres is not None:
+                self._entry = cres.entry_point
+            return done
+        return self._entry(*args)
+
     def histories(self):
         """(q, qd, qdd, P, zr) from t = 0 to the step reached, as ``newmark.solve`` returns them."""
         k = self.n + 1
         return (self.out_q[:k], self.out_v[:k], self.out_a[:k], self.out_P[:k], self.out_zr[:k])
 
     def damping_history(self) -> np.ndarray:
-        """(steps + 1, 8) the hanger dampers' (lagged) coefficients, N s/m, per step so far."""
+        """(steps + 1, 8) the hanger dampers' coefficients (N s/m) applied over the step ending at each
+        step (row 0: the initial ones), so far."""
         return self.out_c[:self.n + 1]
 
     def force_history(self) -> np.ndarray:
