@@ -35,7 +35,9 @@ Action space
     rubber's own 100 N s/m (Table 1's Cm) gives c_min = 1.77e3, c_max = 2.19e4 N s/m. The
     damper is modelled as viscous with a controllable coefficient: the Bingham (yield-force)
     behaviour of a real MR damper is not represented. Table 1's passive 100 N s/m lies below
-    c_min: the idle damper adds damping the passive design does not have. ``F_MAX`` = 1 kN (an
+    c_min: the idle damper adds damping the passive design does not have, and the first
+    control steps start from the passive coefficients, which the lag carries into the range
+    (below c_min only while rising, for a few ``lag_s``). ``F_MAX`` = 1 kN (an
     illustrative actuator size, about half a motor's weight per hanger; not device data).
 
 Observation space

@@ -1,0 +1,152 @@
+"""The Newmark stepper (mbs.engines.newmark_stepper) and MotorSuspensionControl-v0: the stepper
+against simulate(), the semi-active damper's passivity and range, the lag's first-order step
+response, Gymnasium's env checker, the reward's normalisation."""
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401  (registers the envs)
+from mbs import Parameters, Scenario, simulate
+from mbs.engines.newmark_stepper import NewmarkStepper
+
+SIGNALS = ("motor1_z_acc", "motor1_pitch_acc", "motor3_z_acc", "frame1_z_acc", "wheel1_force",
+           "carbody_z_acc", "motor1_clearance")
+
+
+def nrms(x, ref):
+    return np.sqrt(np.mean((x - ref) ** 2)) / np.sqrt(np.mean((ref - ref.mean()) ** 2))
+
+
+def run_constant(sc, c, chunk=4):
+    st = NewmarkStepper(sc)
+    while st.steps_left:
+        st.advance(min(chunk, st.steps_left), c)
+    return st
+
+
+def test_constant_passive_damping_reproduces_simulate():
+    sc = Scenario(duration=0.3, seed=5)
+    st = run_constant(sc, np.array([sc.params.Cm1, sc.params.Cm2] * 4))
+    ref, res = simulate(sc, engine="newmark", progress=False), st.result()
+    for key in SIGNALS:
+        assert nrms(res.signal(key), ref.signal(key)) <= 1e-8, key
+
+
+def test_rebuilt_damping_matches_simulate_with_those_dampers():
+    """A coefficient other than the scenario's rebuilds the vehicle's iteration arrays; the
+    run equals simulate() of a scenario with that Cm1 = Cm2 to rounding. The accelerations are
+    a0 (x - q) with a0 = 1.6e7 s^-2 and q ~ 0.6 m of static sag: a rounding of q moves them
+    by ~1e-9 m/s2, which is 1e-8 to 1e-7 of the car body's small acceleration and of the
+    stator-rotor clearance; the motors', frames' and wheels' signals stay far below 1e-8."""
+    c = 2e3
+    sc = Scenario(duration=0.3, seed=5)
+    st = run_constant(sc, np.full(8, c))
+    ref = simulate(sc.replace(params=Parameters().replace(Cm1=c, Cm2=c)), engine="newmark",
+                   progress=False)
+    res = st.result()
+    for key in SIGNALS:
+        tol = 1e-7 if key in ("carbody_z_acc", "motor1_clearance") else 1e-8
+        assert nrms(res.signal(key), ref.signal(key)) <= tol, key
+
+
+def short_env(**kw):
+    kw = {"settle_s": 0.1, "episode_s": 0.1, **kw}
+    return gym.make("MotorSuspensionControl-v0", **kw)
+
+
+@pytest.mark.parametrize("c_min", [50.0, None])
+def test_semi_active_damper_never_injects_energy_and_stays_in_range(c_min):
+    """c_min = 50 N s/m lies below the passive design's 100: the coefficient is in range from
+    the first step. The default c_min (1.77e3) lies above it: the episode starts from the
+    passive design's coefficients and the lag carries them into the range, never out."""
+    env = short_env() if c_min is None else short_env(c_min=c_min)
+    u = env.unwrapped
+    env.reset(seed=2)
+    env.action_space.seed(0)
+    done = False
+    while not done:
+        *_, done, _ = env.step(env.action_space.sample())
+    st = u.stepper
+    k0 = u.settle_steps + 1
+    c = st.damping_history()[k0:]                 # applied over each step of the episode
+    sdot = st.histories()[1][k0:] @ st.Wh.T       # each damper's stroke velocity, m/s
+    force = c * sdot                              # the damper's tension, N
+    power = -force * sdot                         # what it gives the vehicle, W
+    assert np.all(power <= 0.0)
+    assert np.all(c <= u.c_max)
+    below = c < u.c_min
+    if c_min is not None:
+        assert not below.any()
+    else:       # below c_min only while rising from the passive value, within a few lags
+        assert np.all(np.diff(c, axis=0)[below[1:]] > 0)
+        assert not below[int(5 * u.lag_s / 5e-4):].any()
+    assert np.ptp(c) > 0.5 * (u.c_max - u.c_min)  # the random actions did move it
+
+
+@pytest.mark.parametrize("update", ["step", "chunk"])
+def test_lag_step_response_is_first_order(update):
+    tau, dt = 0.01, 5e-4
+    st = NewmarkStepper(Scenario(duration=0.06, seed=1))
+    c0, c1 = st.c_passive[0], 1.5e4
+    chunk = 4
+    while st.steps_left:
+        st.advance(chunk, np.full(8, c1), lag_s=tau, lag_update=update)
+    c = st.damping_history()[1:, 0]
+    r = (c - c0) / (c1 - c0)
+    hold = 1 if update == "step" else chunk
+    k = np.arange(len(r)) // hold                 # the block each step lies in
+    t0, t1 = k * hold * dt, (k + 1) * hold * dt
+    # the mean of 1 - exp(-t / tau) over each block
+    expected = 1.0 - tau / (t1 - t0) * (np.exp(-t0 / tau) - np.exp(-t1 / tau))
+    assert np.max(np.abs(r - expected)) < 1e-12
+    # and the lag state itself at the end is 1 - exp(-t / tau)
+    t_end = st.n * dt
+    assert abs((st.c_state[0] - c0) / (c1 - c0) - (1 - np.exp(-t_end / tau))) < 1e-12
+
+
+def test_no_lag_applies_the_command_at_once():
+    st = NewmarkStepper(Scenario(duration=0.01, seed=1))
+    st.advance(4, np.full(8, 7e3), lag_s=0.0)
+    assert np.all(st.damping_history()[1:5] == 7e3)
+
+
+def test_check_env_passes():
+    from gymnasium.utils.env_checker import check_env
+    for actuator in ("semi-active", "active"):
+        env = short_env(actuator=actuator, episode_s=0.02)
+        check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_passive_table1_scores_minus_one_and_is_the_simulate_run():
+    """With c_min at Table 1's Cm the action -1 is the passive design: on its normalisation
+    episode it scores -1 per step on average, and the episode is simulate() of env.scenario."""
+    p = Parameters()
+    env = short_env(c_min=p.Cm1, speed_kmh=300)
+    u = env.unwrapped
+    env.reset(seed=4)
+    assert u.scenario.seed == 4 and u.scenario.speed_kmh == 300
+    rewards, done = [], False
+    while not done:
+        _, r, _, done, info = env.step(-np.ones(8, dtype=np.float32))
+        rewards.append(r)
+        assert not info["contact_loss"]
+    assert len(rewards) == u.n_control
+    assert abs(np.mean(rewards) + 1.0) < 1e-9
+    ref = simulate(u.scenario, engine="newmark", progress=False)
+    res = u.episode_result()
+    for key in SIGNALS:
+        assert nrms(res.signal(key), ref.signal(key)) <= 1e-8, key
+
+
+def test_action_maps_and_options():
+    env = short_env()
+    u = env.unwrapped
+    a = np.linspace(-1, 1, 8)
+    assert np.allclose(u.action_of(u.damping_of(a)), a)
+    assert u.damping_of(-1.0) == pytest.approx(u.c_min) and u.damping_of(1.0) == pytest.approx(u.c_max)
+    env.reset(seed=1, options={"speed_kmh": 200, "irregularity": "german-high"})
+    assert u.scenario.speed_kmh == 200 and u.scenario.spectrum == "german-high"
+    _, _, _, _, info = env.step(np.full(8, 3.0, dtype=np.float32))
+    assert info["clipped"]
+    with pytest.raises(ValueError):
+        env.step(np.full(8, np.nan, dtype=np.float32))
