@@ -42,7 +42,9 @@ Action space
 
 Observation space
     ``Box(-inf, inf, (33,), float32)``, SI units, what accelerometers and stroke sensors on the
-    bogie measure (``OBSERVATION``):
+    bogie measure (``OBSERVATION``); the accelerations are means over the control step (an
+    accelerometer behind a boxcar anti-alias filter: times ``control_dt`` each is the velocity
+    change over the step), the strokes and stroke velocities samples at its end:
 
     ======  =====================================================  ======
     idx     observation                                            unit

@@ -3,7 +3,10 @@
 ``NewmarkStepper(scenario)`` builds the coupled model once; ``advance(n_steps, c_dampers)`` then
 marches ``n_steps`` Newmark steps (``scenario.dt`` each) of ``mbs.engines.newmark`` with the
 dampers Cm1, Cm2 of every motor (``HANGERS``: motor1 km1, motor1 km2, motor2 km1, ...) set to
-``c_dampers`` (N s/m) instead of the scenario's, and returns the sensors at the end (``SENSORS``).
+``c_dampers`` (N s/m) instead of the scenario's, and returns the sensors (``SENSORS``): the
+accelerations averaged over the chunk (a boxcar anti-alias filter: sampled at the control rate
+the motor's accelerations alias, their content reaching far above 250 Hz; the average times the
+chunk's duration is the velocity change), the strokes and stroke velocities at its end.
 The damping stays implicit: a coefficient change rebuilds the vehicle's Newmark iteration arrays
 (Kv_eff^-1 M, Kv_eff^-1 C, ...; the 18 x 18 vehicle part only, the track's inverse is untouched)
 and the step is the engine's own kernel ``_march``, so a constant coefficient equal to the
@@ -184,19 +187,28 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             msq[3] = min(msq[3], out_P[k, w])
     for k in range(3):
         msq[k] /= n_steps
-    # the sensors at the last step
-    for m in range(nm):
-        sensors[m] = av[S[m, 0]]
-        sensors[nm + m] = av[S[m, 1]]
+    # the sensors: accelerations as means over the chunk (the trapezoidal mean of each step's
+    # end values: times the chunk's duration it is the velocity change, gamma = 1/2), a
+    # boxcar anti-alias filter; strokes and stroke velocities at the last step
+    for k in range(2 * nm + nh):
+        sensors[k] = 0.0
+    for k in range(n0 + 1, end + 1):
+        for e in range(2):
+            a = out_a[k - e]
+            for m in range(nm):
+                sensors[m] += 0.5 * a[S[m, 0]] / n_steps
+                sensors[nm + m] += 0.5 * a[S[m, 1]] / n_steps
+            for h in range(nh):
+                fa = 0.0
+                for i in range(nv):
+                    fa += Fw[h, i] * a[i]
+                sensors[2 * nm + h] += 0.5 * fa / n_steps
     for h in range(nh):
-        fa = 0.0
         st = 0.0
         sv = 0.0
         for i in range(nv):
-            fa += Fw[h, i] * av[i]
             st += Wh[h, i] * (qv[i] - q_ref[i])
             sv += Wh[h, i] * vv[i]
-        sensors[2 * nm + h] = fa
         sensors[2 * nm + nh + h] = st
         sensors[2 * nm + 2 * nh + h] = sv
     return end
@@ -212,7 +224,8 @@ def _matvec_into(A, x, out):
 
 
 class Chunk:
-    """What ``advance`` returns: ``sensors`` (N_SENSORS,) at the chunk's last step (SENSORS),
+    """What ``advance`` returns: ``sensors`` (N_SENSORS,) of the chunk (SENSORS: accelerations
+    averaged over it, strokes at its last step),
     ``mean_square`` (3,) of MEAN_SQUARES over its steps, ``min_contact_force`` (N, the smallest
     of the four wheels' over the chunk: 0 means contact loss), ``step`` reached, ``t`` (s)."""
     __slots__ = ("sensors", "mean_square", "min_contact_force", "step", "t")
