@@ -22,8 +22,11 @@ Action space
     c = c_min + (a + 1) / 2 (c_max - c_min), N s/m; ``env.unwrapped.damping_of(action)`` and
     ``action_of(damping)`` map between them (arrays of the action's shape). The applied
     coefficient follows the command with a first-order lag ``lag_s`` (default 10 ms, the
-    response time of an MR damper; 0 allowed), updated every 0.5 ms Newmark step, so it always
-    stays within [c_min, c_max] and the damper only ever dissipates.
+    response time of an MR damper; 0 allowed); the coefficient applied over each control step
+    is the lag's exact mean over it (``lag_update="chunk"``, the default: one rebuild of the
+    vehicle's iteration arrays per control step) or over each 0.5 ms Newmark step
+    (``lag_update="step"``: four rebuilds, 1.5-2x slower). It stays within [c_min, c_max] and
+    the damper only ever dissipates.
     ``actuator="active"``: a force f = a f_max (N) along each hanger (positive pushes the motor
     down, away from the frame), same lag, with the dampers at the passive design's
     coefficients; ``force_of(action)``, ``action_of(force)``. Actions outside the box are
@@ -105,6 +108,7 @@ Arguments
     weights          DEFAULT_WEIGHTS  the cost's weights
     sensor_noise     None             (acc, stroke, stroke_vel) noise std
     params           None             Parameters of the passive design (default Table 1)
+    lag_update       "chunk"          the lag's resolution: "chunk" (control step) or "step"
     ===============  ===============  ====================================================
 
 Example
@@ -122,7 +126,8 @@ import numpy as np
 from gymnasium import spaces
 
 from mbs import Parameters, ParameterError, Scenario
-from mbs.engines.newmark_stepper import N_DAMPERS, N_SENSORS, SENSORS, NewmarkStepper
+from mbs.engines.newmark_stepper import (LAG_UPDATES, N_DAMPERS, N_SENSORS, SENSORS,
+                                        NewmarkStepper)
 from mbs.util.blas import single_thread
 from mbs.util.cache import BoundedCache
 from mbs.util.checks import choice, in_range
@@ -162,7 +167,8 @@ class MotorSuspensionControlEnv(gym.Env):
                  track: str = "ballasted", control_dt: float = 0.002, settle_s: float = 0.5,
                  episode_s: float = 2.0, actuator: str = "semi-active", c_min: float = C_MIN,
                  c_max: float = C_MAX, f_max: float = F_MAX, lag_s: float = 0.01,
-                 weights: dict | None = None, sensor_noise=None, params: Parameters | None = None):
+                 weights: dict | None = None, sensor_noise=None, params: Parameters | None = None,
+                 lag_update: str = "chunk"):
         choice("actuator", actuator, ACTUATORS)
         self.actuator = actuator
         self.substeps = int(round(control_dt / ENGINE_DT))
@@ -183,6 +189,8 @@ class MotorSuspensionControlEnv(gym.Env):
             raise ParameterError(f"c_max ({c_max}) must exceed c_min ({c_min}) N s/m")
         self.f_max = in_range("f_max", f_max, 0.0, 1e6, lo_open=True)
         self.lag_s = in_range("lag_s", lag_s, 0.0, 10.0)
+        choice("lag_update", lag_update, LAG_UPDATES)
+        self.lag_update = lag_update
         w = dict(DEFAULT_WEIGHTS)
         for k, v in (weights or {}).items():
             if k not in DEFAULT_WEIGHTS:
@@ -275,16 +283,20 @@ class MotorSuspensionControlEnv(gym.Env):
         if clipped:
             a = np.clip(a, -1.0, 1.0)
         st = self.stepper
-        with single_thread():
-            if self.actuator == "semi-active":
-                chunk = st.advance(self.substeps, self.damping_of(a), self.lag_s)
-            else:
-                chunk = st.advance(self.substeps, st.c_passive, self.lag_s, self.force_of(a))
+        # no single_thread() here (threadpoolctl costs ~0.25 ms a call): the step is one
+        # compiled kernel whose 18 x 18 LAPACK calls run on one thread at that size
+        if self.actuator == "semi-active":
+            chunk = st.advance(self.substeps, self.damping_of(a), self.lag_s,
+                               lag_update=self.lag_update)
+        else:
+            chunk = st.advance(self.substeps, st.c_passive, self.lag_s, self.force_of(a),
+                               lag_update=self.lag_update)
         w, n0 = self.weights, self._norm
         terms = chunk.mean_square / n0
         motion = ((w["motor_z"] * terms[0] + w["motor_pitch"] * terms[1] + w["frame"] * terms[2])
                   / (w["motor_z"] + w["motor_pitch"] + w["frame"]))
-        rate = float(np.mean(((a - self._prev) / 2.0) ** 2))
+        d = (a - self._prev) / 2.0
+        rate = float(d @ d) / N_DAMPERS
         cost = motion + w["rate"] * rate
         self._prev = a
         self._k += 1

@@ -379,9 +379,9 @@ class NewmarkStepper:
         if not 1 <= n_steps <= self.steps_left:
             raise ParameterError(f"n_steps must be in [1, {self.steps_left}] (the steps left of "
                                  f"the {self.scenario.duration:g} s run), got {n_steps}")
-        if not np.all(np.isfinite(c_cmd)) or np.any(c_cmd < 0):
+        if not (c_cmd.min() >= 0.0 and c_cmd.max() < math.inf):     # NaN fails both
             raise ParameterError(f"c_dampers must be finite and >= 0 N s/m, got {c_cmd}")
-        if not (np.isfinite(lag_s) and lag_s >= 0):
+        if not 0.0 <= lag_s < math.inf:
             raise ParameterError(f"lag_s must be finite and >= 0 s, got {lag_s}")
         active = force is not None
         u_cmd = (self._zero8 if not active
@@ -394,8 +394,7 @@ class NewmarkStepper:
             mean_w = lag_s / (hold * self.dt) * (1.0 - decay)
         else:
             decay = mean_w = 0.0
-        if lag_s == 0 or (np.array_equal(c_cmd, self.c_state)
-                          and np.array_equal(u_cmd, self.u_state)):
+        if lag_s == 0 or ((c_cmd == self.c_state).all() and (u_cmd == self.u_state).all()):
             hold = n_steps          # nothing moves within the chunk: one kernel call
         m = self.model
         args = (self.n, n_steps, hold, c_cmd, u_cmd, decay, mean_w, self.c_state,
