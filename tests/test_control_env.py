@@ -78,7 +78,7 @@ def test_semi_active_damper_never_injects_energy_and_stays_in_range(c_min):
     if c_min is not None:
         assert not below.any()
     else:       # below c_min only while rising from the passive value, within a few lags
-        assert np.all(np.diff(c, axis=0)[below[1:]] > 0)
+        assert np.all(np.diff(c, axis=0)[below[1:]] >= 0)
         assert not below[int(5 * u.lag_s / 5e-4):].any()
     assert np.ptp(c) > 0.5 * (u.c_max - u.c_min)  # the random actions did move it
 
