@@ -11,8 +11,8 @@ the ballasted track, control step 2 ms (4 Newmark steps):
 * ``stepper random, no lag``: a random coefficient in [c_min, c_max] per damper every step;
 * ``stepper random, lag step`` / ``lag chunk``: the same with the 10 ms lag, updated every
   Newmark step / once per control step;
-* ``env step``: ``env.step`` of the default env (10 ms lag, per Newmark step) with random
-  actions, through ``gym.make``'s wrappers, resets excluded; ``env episode``: whole 2 s
+* ``env step``: ``env.step`` of the default env (10 ms lag, per control step) with random
+  actions drawn beforehand, through ``gym.make``'s wrappers, resets excluded; ``env episode``: whole 2 s
   episodes with their resets (model build and settling, the passive normalisation episode
   cached after the first).
 
@@ -58,28 +58,28 @@ def stepper_rate(st: NewmarkStepper, mode: str, rng) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def env_step_rate(env, seed: int) -> float:
+def random_actions(env, rng) -> np.ndarray:
+    """An episode's random actions, drawn beforehand: the agent's cost is not the env's."""
+    return rng.uniform(-1, 1, (env.unwrapped.n_control, 8)).astype(np.float32)
+
+
+def env_step_rate(env, seed: int, rng) -> float:
+    acts = random_actions(env, rng)
     env.reset(seed=seed)
-    n, done = 0, False
     t0 = time.perf_counter()
-    while not done:
-        *_, term, trunc, _ = env.step(env.action_space.sample())
-        n += 1
-        done = term or trunc
-    return n / (time.perf_counter() - t0)
+    for a in acts:
+        env.step(a)
+    return len(acts) / (time.perf_counter() - t0)
 
 
-def env_episode_rate(env, seeds) -> float:
-    n = 0
+def env_episode_rate(env, seeds, rng) -> float:
+    acts = random_actions(env, rng)
     t0 = time.perf_counter()
     for s in seeds:
         env.reset(seed=s)
-        done = False
-        while not done:
-            *_, term, trunc, _ = env.step(env.action_space.sample())
-            n += 1
-            done = term or trunc
-    return n / (time.perf_counter() - t0)
+        for a in acts:
+            env.step(a)
+    return len(seeds) * len(acts) / (time.perf_counter() - t0)
 
 
 def main(argv=None):
@@ -90,12 +90,11 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     st = NewmarkStepper(Scenario(duration=2.5, seed=1))
     env = gym.make("MotorSuspensionControl-v0")
-    env.action_space.seed(0)
     # warm-up: compile or load the kernels, build the first models and normalisations
     simulate(Scenario(duration=0.05), engine="newmark", progress=False)
     for mode in ("passive", "random, lag step"):
         stepper_rate(st, mode, rng)
-    env_step_rate(env, 1)
+    env_step_rate(env, 1, rng)
     for s in (1, 2):                       # the episode variant's seeds, normalised once
         env.reset(seed=s)
     load0 = load_average()
@@ -105,8 +104,8 @@ def main(argv=None):
         row = {"floor": floor_rate()}
         for mode in ("passive", "random, no lag", "random, lag step", "random, lag chunk"):
             row[f"stepper {mode}"] = stepper_rate(st, mode, rng)
-        row["env step"] = env_step_rate(env, 1)
-        row["env episode"] = env_episode_rate(env, (1, 2))
+        row["env step"] = env_step_rate(env, 1, rng)
+        row["env episode"] = env_episode_rate(env, (1, 2), rng)
         for k, v in row.items():
             rates.setdefault(k, []).append(v)
             if k != "floor":

@@ -277,19 +277,20 @@ class MotorSuspensionControlEnv(gym.Env):
         if self._k >= self.n_control:
             raise RuntimeError("the episode is over (truncated); call reset()")
         a = np.asarray(action, dtype=float).reshape(N_DAMPERS)
-        if not np.all(np.isfinite(a)):
+        lo, hi = a.min(), a.max()
+        if not (-math.inf < lo and hi < math.inf):          # NaN fails too
             raise ValueError(f"action must be finite, got {a}")
-        clipped = bool(np.any(np.abs(a) > 1.0))
+        clipped = bool(lo < -1.0 or hi > 1.0)
         if clipped:
             a = np.clip(a, -1.0, 1.0)
         st = self.stepper
         # no single_thread() here (threadpoolctl costs ~0.25 ms a call): the step is one
         # compiled kernel whose 18 x 18 LAPACK calls run on one thread at that size
         if self.actuator == "semi-active":
-            chunk = st.advance(self.substeps, self.damping_of(a), self.lag_s,
-                               lag_update=self.lag_update)
+            c = self.c_min + (a + 1.0) * (0.5 * (self.c_max - self.c_min))   # damping_of
+            chunk = st.advance(self.substeps, c, self.lag_s, lag_update=self.lag_update)
         else:
-            chunk = st.advance(self.substeps, st.c_passive, self.lag_s, self.force_of(a),
+            chunk = st.advance(self.substeps, st.c_passive, self.lag_s, a * self.f_max,
                                lag_update=self.lag_update)
         w, n0 = self.weights, self._norm
         terms = chunk.mean_square / n0
@@ -309,14 +310,14 @@ class MotorSuspensionControlEnv(gym.Env):
         return self._observe(chunk.sensors), -float(cost), False, truncated, info
 
     def _observe(self, sensors) -> np.ndarray:
-        obs = np.empty(N_OBS)
-        obs[:N_SENSORS] = sensors
-        obs[N_SENSORS] = self.scenario.speed_kmh
+        obs = np.empty(N_OBS, dtype=np.float32)
         if self.sensor_noise is not None:
             acc, stroke, vel = self.sensor_noise
             std = np.concatenate([np.full(16, acc), np.full(8, stroke), np.full(8, vel)])
-            obs[:N_SENSORS] += std * self.np_random.standard_normal(N_SENSORS)
-        return obs.astype(np.float32)
+            sensors = sensors + std * self.np_random.standard_normal(N_SENSORS)
+        obs[:N_SENSORS] = sensors
+        obs[N_SENSORS] = self.scenario.speed_kmh
+        return obs
 
     def episode_result(self):
         """The run from t = 0 (settling included) to now, as the project's Result."""
