@@ -150,3 +150,28 @@ def test_action_maps_and_options():
     assert info["clipped"]
     with pytest.raises(ValueError):
         env.step(np.full(8, np.nan, dtype=np.float32))
+
+
+def test_controllers_velocity_estimate_and_actions():
+    """The controllers' integrated hanger-point velocities follow the model's (geometry and
+    signs of envs.controllers.hanger_offsets), and their actions stay in the box."""
+    from envs.controllers import Groundhook, Hybrid, Skyhook, hanger_offsets
+    env = short_env(lag_s=0.0, settle_s=0.2, episode_s=0.3)
+    u = env.unwrapped
+    x = hanger_offsets(u.params)
+    for ctl in (Skyhook("on-off"), Skyhook("continuous"), Groundhook(), Hybrid(0.5)):
+        obs, _ = env.reset(seed=11)
+        ctl.reset(u)
+        est, true, done = [], [], False
+        while not done:
+            a = ctl(obs)
+            assert a.shape == (8,) and np.all(np.abs(a) <= 1.0)
+            st = u.stepper
+            names, v = st.model.vehicle.names, st.vv
+            est.append(ctl.v_m.copy())
+            true.append([v[names.index(f"zm{i}")] - x[2 * (i - 1) + j] * v[names.index(f"bm{i}")]
+                         for i in range(1, 5) for j in range(2)])
+            obs, _, _, done, _ = env.step(a)
+        est, true = np.array(est)[50:], np.array(true)[50:]     # after the leak's start-up
+        for h in range(8):
+            assert np.corrcoef(est[:, h], true[:, h])[0, 1] > 0.95
