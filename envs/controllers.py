@@ -16,6 +16,8 @@ on the frame -c ds/dt.
   on when v_f ds/dt > 0.
 * ``Hybrid(alpha)``: c = c_min + (c_max - c_min) (alpha [skyhook on] + (1 - alpha)
   [groundhook on]).
+* ``ClippedLQR(rho)``: an LQR force law per motor on the env's own cost, clipped to what the
+  semi-active damper can give (the design model in its docstring).
 
 The absolute velocities come from the observed accelerations (motor bounce and pitch, frame
 at the hanger) integrated with a leak of time constant ``leak_s`` (default 0.5 s: a high-pass
@@ -140,3 +142,72 @@ def run_episode(env, controller, seed: int, options: dict | None = None) -> dict
         done = term or trunc
     return {"cost": float(np.mean(costs)), "cost_motion": float(np.mean(motion)),
             "contact_loss": lost, "steps": len(costs)}
+
+
+class ClippedLQR(Controller):
+    """Clipped-optimal control: an LQR force law per motor, realised by the semi-active damper
+    where it can (c = u / (ds/dt) clipped to [c_min, c_max] when u ds/dt > 0, else c_min).
+
+    The design model is each motor on its two hangers, the frame's hanger-point velocities
+    the disturbance: states x = (s1, s2, zm_dot, bm_dot) (the strokes, the motor's absolute
+    bounce and pitch velocities), inputs u = the two hanger forces on top of the springs,
+
+        ds/dt = w - G v,   M v_dot = G^T (K s + u),   G = [[1, -x1], [1, -x2]]
+
+    (x_h: the hanger's motor point ahead of the motor's centre, K = diag(Km1, Km2), M =
+    diag(Mm, Jm); the weak bearing Kmb and the frame's feedback are left out). The cost is the
+    env's: the motor's bounce and pitch accelerations, each over its passive Table 1 mean square
+    (``env.normalisation``), plus ``rho`` u^2 / (Mm g)^2 per force. The velocities are the
+    integrated accelerations of ``Controller``.
+    """
+
+    def __init__(self, rho: float = 1e-3, leak_s: float = 0.5):
+        self.rho, self.leak_s = rho, leak_s
+        self.name = f"clipped LQR rho={rho:g}"
+
+    def reset(self, env) -> None:
+        super().reset(env)
+        import scipy.linalg
+        p = env.params
+        n = env.normalisation
+        self.gains = []
+        for i in range(4):
+            x1, x2 = self.x[2 * i], self.x[2 * i + 1]
+            G = np.array([[1.0, -x1], [1.0, -x2]])
+            K = np.diag([p.Km1, p.Km2])
+            Minv = np.diag([1.0 / p.Mm, 1.0 / p.Jm])
+            A = np.zeros((4, 4))
+            A[:2, 2:] = -G
+            A[2:, :2] = Minv @ G.T @ K
+            B = np.zeros((4, 2))
+            B[2:] = Minv @ G.T
+            W = np.diag([1.0 / math.sqrt(n["motor_z"]), 1.0 / math.sqrt(n["motor_pitch"])])
+            C = W @ Minv @ G.T @ K @ np.eye(2, 4)          # y = W v_dot
+            D = W @ Minv @ G.T
+            Q = C.T @ C
+            R = D.T @ D + self.rho * np.eye(2) / (p.Mm * 9.81) ** 2
+            N = C.T @ D
+            P = scipy.linalg.solve_continuous_are(A, B, Q, R, s=N)
+            self.gains.append(np.linalg.solve(R, B.T @ P + N.T))     # u = -gain x
+        self.gains = np.array(self.gains)                             # (4, 2, 4)
+
+    def __call__(self, obs):
+        obs = np.asarray(obs, dtype=float)
+        v_m, _, sd = self.velocities(obs)
+        s = obs[16:24]
+        # the motor's absolute velocities from its two hanger points' (v_m = zm_dot - x bm_dot)
+        c = np.empty(N_DAMPERS)
+        for i in range(4):
+            x1, x2 = self.x[2 * i], self.x[2 * i + 1]
+            v1, v2 = v_m[2 * i], v_m[2 * i + 1]
+            bdot = (v1 - v2) / (x2 - x1)
+            zdot = v1 + x1 * bdot
+            state = np.array([s[2 * i], s[2 * i + 1], zdot, bdot])
+            u = -self.gains[i] @ state
+            for j in range(2):
+                h = 2 * i + j
+                if u[j] * sd[h] > 0:
+                    c[h] = min(max(u[j] / sd[h], self.c_min), self.c_max)
+                else:
+                    c[h] = self.c_min
+        return self.action(c)

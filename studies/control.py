@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 import envs  # noqa: F401  (registers the envs)
-from envs.controllers import Constant, Groundhook, Hybrid, Skyhook, run_episode
+from envs.controllers import ClippedLQR, Constant, Groundhook, Hybrid, Skyhook, run_episode
 from mbs.util.fileio import atomic_write
 from studies.report import machine, parse_with_quick
 
@@ -34,7 +34,8 @@ QUICK = {"seeds": 2, "episode": 1.0}
 def controllers(env) -> list:
     u = env.unwrapped
     return [Constant(None, "MR off (c_min)"), Constant(u.c_max, "MR on (c_max)"),
-            Skyhook("on-off"), Skyhook("continuous"), Groundhook(), Hybrid(0.5)]
+            Skyhook("on-off"), Skyhook("continuous"), Groundhook(), Hybrid(0.5),
+            ClippedLQR(rho=1.0)]   # rho chosen among 1e-4 .. 1e2 on seed 11, not a held-out seed
 
 
 def main(argv=None):
@@ -119,7 +120,8 @@ def plots(env, ctls, out: Path, speed: float, seed: int) -> None:
     passive = gym.make("MotorSuspensionControl-v0", episode_s=u.episode_s, c_min=u.params.Cm1)
     runs = [("passive Table 1", passive, Constant(u.params.Cm1, "passive"))]
     runs += [(c.name, env, c) for c in ctls if c.name in ("MR off (c_min)", "skyhook on-off",
-                                                          "skyhook continuous", "groundhook on-off")]
+                                                          "skyhook continuous", "groundhook on-off",
+                                                          "clipped LQR rho=1")]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
     fig2, ax2 = plt.subplots(2, 1, figsize=(11, 6), sharex=True, constrained_layout=True)
     for name, e, c in runs:
