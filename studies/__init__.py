@@ -1,1 +1,2 @@
-"""Study scripts: convergence, reproduction of the paper, sweeps."""
+"""Study scripts: the paper's figures, convergence, sweeps, trade-offs, design searches;
+``python -m studies.report`` lists them."""

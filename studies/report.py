@@ -1,14 +1,32 @@
 """Tables the studies write next to their plots, the conditions their wall times were measured
 under, and their ``--quick`` option (a helper module of the studies, not a study).
 
-The studies are run as ``python -m studies.<name> --help``: convergence, design_search,
-flexible_carbody, multifidelity_search, rail_dip_p2, reproduce_paper, spectral_validation,
-speed_scheduled_rl, sweep, wheel_flat_impact (``studies.rl`` is the other helper).
+The studies are run as ``python -m studies.<name> --help``; ``python -m studies.report`` lists
+them (``study_names``: every module or package of ``studies`` that runs as a script, found in
+the package itself, so the list cannot fall behind it).
 """
 from __future__ import annotations
 
 import os
+import pkgutil
 import platform
+from pathlib import Path
+
+# modules of the package that are not studies: this helper, the RL helper, a deprecated alias
+HELPERS = ("report", "rl", "suspension_tradeoffs")
+
+
+def study_names() -> list[str]:
+    """The studies: modules with a ``__main__`` block and packages with a ``__main__`` module."""
+    root = Path(__file__).parent
+    out = []
+    for info in pkgutil.iter_modules([str(root)]):
+        if info.name in HELPERS:
+            continue
+        path = root / info.name / "__main__.py" if info.ispkg else root / f"{info.name}.py"
+        if path.exists() and (info.ispkg or '__name__ == "__main__"' in path.read_text(encoding="utf-8")):
+            out.append(info.name)
+    return sorted(out)
 
 
 def markdown_table(rows: list[dict], keys: list[str], digits: int = 4) -> str:
@@ -42,4 +60,4 @@ def parse_with_quick(ap, argv, quick: dict):
 if __name__ == "__main__":
     import argparse
     argparse.ArgumentParser(prog="python -m studies.report", description=__doc__).parse_args()
-    print(__doc__)
+    print("studies (python -m studies.<name> --help):", ", ".join(study_names()))

@@ -176,3 +176,13 @@ def test_public_names_keep_working():
     from envs import evaluate                                # noqa: F401
     from mbs.cli import main
     assert callable(main)
+
+
+def test_the_study_list_is_the_package_itself():
+    """studies.report lists what runs as a study: every script module and __main__ package."""
+    from studies.report import study_names
+    names = study_names()
+    assert {"tradeoffs", "sweep", "reproduce_paper", "motor_rotor"} <= set(names)
+    assert "report" not in names and "suspension_tradeoffs" not in names
+    for name in names:
+        assert importlib.util.find_spec(f"studies.{name}") is not None
