@@ -112,6 +112,12 @@ def _compile(pattern: str) -> re.Pattern:
     return re.compile("".join(out))
 
 
+def _example(pattern: str) -> str:
+    """A concrete key of a pattern (each placeholder's first value)."""
+    first = {"i": "1", "j": "1", "k": "1", "hanger": "km1", "bearing": "outer", "d": "acc"}
+    return re.sub(r"\{(\w+)\}", lambda m: first[m.group(1)], pattern)
+
+
 def _signal(pattern, unit, quantity, body, source, engines=TIME_ONLY) -> Output:
     return Output(pattern, unit, quantity, body, source, engines, kind="signal")
 
@@ -169,32 +175,52 @@ _SPECTRAL_RE = [_compile(p) for p in SPECTRAL_SIGNALS]
 
 # --- metrics ---------------------------------------------------------------------------------
 _W = "over the statistics window (t >= discard)"
-_RMS = f"RMS {_W}; spectral: the expected RMS"
-_MAX = f"max |.| {_W}"
-_STD = f"standard deviation {_W}; spectral: the expected one"
+_STATS = {"rms": f"RMS {_W}; spectral: the expected RMS", "max": f"max |.| {_W}",
+          "min": f"smallest value {_W}", "std": f"standard deviation {_W}; spectral: the expected one"}
+_DELS = {"del": "Wöhler exponent 5", "del_m3": "Wöhler exponent 3"}
+
+
+def _of_signal(signal: str) -> tuple:
+    """(unit, quantity, body) of a signal pattern, from its SIGNALS entry: a statistic of a
+    signal has the signal's unit."""
+    key = _example(signal)
+    for e in SIGNALS:
+        m = e.regex.fullmatch(key)
+        if m:
+            d = m.groupdict().get("d")
+            return (e.unit + _KINEMATIC[d] if d else e.unit), e.quantity, e.body
+    raise AssertionError(f"no signal {signal!r} in the catalogue")
+
+
+def _stats(signal: str, **engines) -> list[Metric]:
+    """The statistics ``{signal}_{stat}`` of a signal, each for the engines given:
+    ``_stats("motor{i}_z_acc", rms=BOTH, max=TIME_ONLY)``."""
+    unit, quantity, body = _of_signal(signal)
+    return [Metric(f"{signal}_{stat}", unit, quantity, body, _STATS[stat], kinds)
+            for stat, kinds in engines.items()]
+
+
+def _dels(force: str, engines: frozenset, how: str) -> list[Metric]:
+    """The damage-equivalent loads ``{force}_del`` (m = 5) and ``_del_m3`` (m = 3), 1 cycle/s."""
+    return [Metric(f"{force}_{suffix}", "N", "damage-equivalent load", _of_signal(force)[2],
+                   f"{exponent}, 1 cycle/s: {how}", engines) for suffix, exponent in _DELS.items()]
+
+
+_COMFORT = "mbs.analysis.comfort, at the car body centre and the floor above the bogies"
 METRICS: list[Metric] = [
-    _metric("motor{i}_z_acc_rms", "m/s2", "vertical acceleration", "motor", _RMS),
-    _metric("motor{i}_z_acc_max", "m/s2", "vertical acceleration", "motor", _MAX, TIME_ONLY),
-    _metric("motor{i}_pitch_acc_rms", "rad/s2", "pitch acceleration", "motor", _RMS),
-    _metric("motor{i}_pitch_acc_max", "rad/s2", "pitch acceleration", "motor", _MAX, TIME_ONLY),
-    _metric("motor{i}_clearance_rms", "m", "stator-rotor displacement", "motor", _RMS),
-    _metric("carbody_z_acc_rms", "m/s2", "vertical acceleration", "carbody", _RMS),
-    _metric("carbody_z_acc_max", "m/s2", "vertical acceleration", "carbody", _MAX, TIME_ONLY),
-    _metric("carbody_pitch_acc_rms", "rad/s2", "pitch acceleration", "carbody", _RMS),
-    _metric("carbody_bogie{j}_z_acc_rms", "m/s2", "vertical acceleration", "carbody", _RMS),
-    _metric("carbody_bogie{j}_z_acc_max", "m/s2", "vertical acceleration", "carbody", _MAX,
-            TIME_ONLY),
-    _metric("carbody_sperling_z", "-", "Sperling index", "carbody", "mbs.analysis.comfort"),
-    _metric("carbody_bogie{j}_sperling_z", "-", "Sperling index", "carbody", "mbs.analysis.comfort"),
-    _metric("carbody_iso2631_z", "m/s2", "ISO 2631-1 Wk weighted RMS", "carbody",
-            "mbs.analysis.comfort"),
-    _metric("carbody_bogie{j}_iso2631_z", "m/s2", "ISO 2631-1 Wk weighted RMS", "carbody",
-            "mbs.analysis.comfort"),
-    _metric("frame{j}_z_acc_rms", "m/s2", "vertical acceleration", "frame", _RMS),
-    _metric("frame{j}_pitch_acc_rms", "rad/s2", "pitch acceleration", "frame", _RMS),
-    _metric("wheel{i}_force_max", "N", "wheel-rail force", "wheel", f"largest force {_W}", TIME_ONLY),
-    _metric("wheel{i}_force_min", "N", "wheel-rail force", "wheel", f"smallest force {_W}", TIME_ONLY),
-    _metric("wheel{i}_force_std", "N", "wheel-rail force", "wheel", _STD),
+    *_stats("motor{i}_z_acc", rms=BOTH, max=TIME_ONLY),
+    *_stats("motor{i}_pitch_acc", rms=BOTH, max=TIME_ONLY),
+    *_stats("motor{i}_clearance", rms=BOTH),
+    *_stats("carbody_z_acc", rms=BOTH, max=TIME_ONLY),
+    *_stats("carbody_pitch_acc", rms=BOTH),
+    *_stats("carbody_bogie{j}_z_acc", rms=BOTH, max=TIME_ONLY),
+    _metric("carbody_sperling_z", "-", "Sperling index", "carbody", _COMFORT),
+    _metric("carbody_bogie{j}_sperling_z", "-", "Sperling index", "carbody", _COMFORT),
+    _metric("carbody_iso2631_z", "m/s2", "ISO 2631-1 Wk weighted RMS", "carbody", _COMFORT),
+    _metric("carbody_bogie{j}_iso2631_z", "m/s2", "ISO 2631-1 Wk weighted RMS", "carbody", _COMFORT),
+    *_stats("frame{j}_z_acc", rms=BOTH),
+    *_stats("frame{j}_pitch_acc", rms=BOTH),
+    *_stats("wheel{i}_force", max=TIME_ONLY, min=TIME_ONLY, std=BOTH),
     _metric("static_wheel_load", "N", "wheel-rail force", "wheel", "the static load P0"),
     _metric("contact_loss_steps", "-", "count", "wheel", f"steps with a wheel off the rail {_W}",
             TIME_ONLY),
@@ -204,48 +230,28 @@ METRICS: list[Metric] = [
             "Phi(-P0/sigma) of the Gaussian wheel force", SPECTRAL_ONLY),
     _metric("motor{i}_air_gap_ratio_max", "-", "air-gap ratio", "motor",
             "max |gap| / g0, mbs.analysis.motor_health", TIME_ONLY),
-    _metric("motor{i}_{hanger}_force_max", "N", "force", "motor", _MAX, TIME_ONLY),
-    _metric("motor{i}_{hanger}_force_std", "N", "force", "motor", _STD),
-    _metric("motor{i}_bearing_force_max", "N", "force", "motor", _MAX, TIME_ONLY),
-    _metric("motor{i}_bearing_force_std", "N", "force", "motor", _STD),
-    _metric("frame{j}_motor{i}_{hanger}_z_acc_rms", "m/s2", "vertical acceleration", "frame", _RMS),
-    _metric("frame{j}_motor{i}_{hanger}_z_acc_max", "m/s2", "vertical acceleration", "frame", _MAX,
-            TIME_ONLY),
-    _metric("motor{i}_{hanger}_force_del", "N", "damage-equivalent load", "motor",
-            "Wöhler exponent 5, 1 cycle/s: rainflow (time), Dirlik (spectral)"),
-    _metric("motor{i}_{hanger}_force_del_m3", "N", "damage-equivalent load", "motor",
-            "Wöhler exponent 3, 1 cycle/s: rainflow (time), Dirlik (spectral)"),
-    _metric("motor{i}_{hanger}_travel_rms", "m", "mount travel", "motor", _RMS),
-    _metric("motor{i}_{hanger}_travel_max", "m", "mount travel", "motor", _MAX, TIME_ONLY),
+    *_stats("motor{i}_{hanger}_force", max=TIME_ONLY, std=BOTH),
+    *_stats("motor{i}_bearing_force", max=TIME_ONLY, std=BOTH),
+    *_stats("frame{j}_motor{i}_{hanger}_z_acc", rms=BOTH, max=TIME_ONLY),
+    *_dels("motor{i}_{hanger}_force", BOTH, "rainflow (time), Dirlik (spectral)"),
+    *_stats("motor{i}_{hanger}_travel", rms=BOTH, max=TIME_ONLY),
     _metric("motor{i}_{hanger}_static_sag", "m", "mount travel", "motor",
             "the hanger's elongation under the motor's weight, F/K"),
     # separate rotors (docs/motor-rotor.md)
-    _metric("rotor{i}_z_acc_rms", "m/s2", "vertical acceleration", "rotor", _RMS),
-    _metric("rotor{i}_z_acc_max", "m/s2", "vertical acceleration", "rotor", _MAX, TIME_ONLY),
-    _metric("rotor{i}_pitch_acc_rms", "rad/s2", "pitch acceleration", "rotor", _RMS, SPECTRAL_ONLY),
-    _metric("motor{i}_eccentricity_{bearing}_max", "m", "eccentricity", "rotor", _MAX, TIME_ONLY),
-    _metric("motor{i}_eccentricity_{bearing}_rms", "m", "eccentricity", "rotor", _RMS,
-            SPECTRAL_ONLY),
+    *_stats("rotor{i}_z_acc", rms=BOTH, max=TIME_ONLY),
+    *_stats("rotor{i}_pitch_acc", rms=SPECTRAL_ONLY),
+    *_stats("motor{i}_eccentricity_{bearing}", max=TIME_ONLY, rms=SPECTRAL_ONLY),
     _metric("motor{i}_eccentricity_ratio_max", "-", "air-gap ratio", "rotor",
             "max |e| / g0 over both bearing planes", TIME_ONLY),
     _metric("motor{i}_air_gap_min", "m", "air gap", "rotor", "g0 - max |e|", TIME_ONLY),
-    _metric("motor{i}_bearing_{bearing}_force_rms", "N", "force", "rotor", _RMS, TIME_ONLY),
-    _metric("motor{i}_bearing_{bearing}_force_max", "N", "force", "rotor", _MAX, TIME_ONLY),
-    _metric("motor{i}_bearing_{bearing}_force_std", "N", "force", "rotor", _STD, SPECTRAL_ONLY),
-    _metric("motor{i}_bearing_{bearing}_force_del", "N", "damage-equivalent load", "rotor",
-            "rainflow, Wöhler exponent 5, 1 cycle/s", TIME_ONLY),
-    _metric("motor{i}_bearing_{bearing}_force_del_m3", "N", "damage-equivalent load", "rotor",
-            "rainflow, Wöhler exponent 3, 1 cycle/s", TIME_ONLY),
+    *_stats("motor{i}_bearing_{bearing}_force", rms=TIME_ONLY, max=TIME_ONLY, std=SPECTRAL_ONLY),
+    *_dels("motor{i}_bearing_{bearing}_force", TIME_ONLY, "rainflow"),
     _metric("motor{i}_bearing_{bearing}_equivalent_load", "N", "bearing equivalent load", "rotor",
             "ISO 281 P_eq = (mean |F_static + F|^(10/3))^(3/10)", TIME_ONLY),
     _metric("motor{i}_bearing_P_eq", "N", "bearing equivalent load", "rotor",
             "the larger of the motor's two bearings' ISO 281 P_eq", TIME_ONLY),
-    _metric("motor{i}_coupling_force_rms", "N", "force", "rotor", _RMS, TIME_ONLY),
-    _metric("motor{i}_coupling_force_max", "N", "force", "rotor", _MAX, TIME_ONLY),
-    _metric("motor{i}_coupling_force_std", "N", "force", "rotor", _STD, SPECTRAL_ONLY),
-    _metric("motor{i}_ump_force_rms", "N", "force", "rotor", _RMS, TIME_ONLY),
-    _metric("motor{i}_ump_force_max", "N", "force", "rotor", _MAX, TIME_ONLY),
-    _metric("motor{i}_ump_force_std", "N", "force", "rotor", _STD, SPECTRAL_ONLY),
+    *_stats("motor{i}_coupling_force", rms=TIME_ONLY, max=TIME_ONLY, std=SPECTRAL_ONLY),
+    *_stats("motor{i}_ump_force", rms=TIME_ONLY, max=TIME_ONLY, std=SPECTRAL_ONLY),
 ]
 
 _REGISTERED: list[Metric] = []
@@ -284,12 +290,6 @@ def registered_metrics() -> tuple:
 def entries() -> list[Output]:
     """Every signal and metric, built-in and registered."""
     return SIGNALS + METRICS + _REGISTERED
-
-
-def _example(pattern: str) -> str:
-    """A concrete key of a pattern (each placeholder's first value)."""
-    first = {"i": "1", "j": "1", "k": "1", "hanger": "km1", "bearing": "outer", "d": "acc"}
-    return re.sub(r"\{(\w+)\}", lambda m: first[m.group(1)], pattern)
 
 
 @functools.lru_cache(maxsize=4096)
