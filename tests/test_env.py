@@ -238,8 +238,9 @@ def test_bogus_engines_and_malformed_actions_are_refused():
 def test_spectral_baseline_is_computed_once_for_all_realisations(monkeypatch):
     """The spectral engine ignores the realisation, so a new irregularity seed per episode must
     not compute the Table 1 baseline again (it used to, halving the env's rate)."""
-    from envs import motor_suspension as ms
-    monkeypatch.setattr(ms, "_BASELINES", {})
+    from envs import evaluation as ms
+    from mbs.util.cache import BoundedCache
+    monkeypatch.setattr(ms, "_BASELINES", BoundedCache(ms.BASELINES_KEPT))
     table1_runs = []
     real = ms.simulate
 

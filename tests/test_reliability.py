@@ -683,13 +683,14 @@ def test_bad_settings_in_the_environment_are_named(tmp_path, monkeypatch):
 
 
 def test_env_baseline_cache_is_bounded(monkeypatch):
-    from envs import motor_suspension as ms
-    monkeypatch.setattr(ms, "_BASELINES", {})
-    monkeypatch.setattr(ms, "BASELINES_KEPT", 3)
+    from envs import evaluation as ms
+    from mbs.util.cache import BoundedCache
+    monkeypatch.setattr(ms, "_BASELINES", BoundedCache(3))      # BASELINES_KEPT = 3
     cond = ms.DesignConditions(engine="newmark", track="rigid", duration=0.05)
     for seed in range(6):
         ms.baseline_metrics(cond, seed)
-    assert [k[1] for k in ms._BASELINES] == [3, 4, 5]
+    assert len(ms._BASELINES) == 3
+    assert [s for s in range(6) if ms.baseline_key(cond, s) in ms._BASELINES] == [3, 4, 5]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
