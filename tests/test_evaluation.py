@@ -106,3 +106,26 @@ def test_the_env_does_not_use_the_deprecated_front():
         env.reset(seed=0)
         env.step(np.zeros(4, dtype=np.float32))
         envs.evaluate(DESIGN, engine="spectral")
+
+
+def test_a_measured_profile_is_the_realisation(tmp_path):
+    """The env on a measured profile (impossible before: the conditions had no profile field):
+    the profile is the realisation, so every episode sees it and shares one baseline, and the
+    observation's track quality is its RMS over its band."""
+    from mbs.cli import main
+    f = tmp_path / "irr.csv"
+    assert main(["irregularity", "--spectrum", "german-low", "--seed", "4", "--start", "-30",
+                 "--length", "120", "--dx", "0.05", "--output", str(f)]) == 0
+    sc = Scenario(profile=str(f), track="rigid", duration=0.3, discard=0.05)
+    env = MotorSuspensionEnv(scenario=sc, engine="newmark")
+    rewards = []
+    for seed in (1, 2):
+        obs, _ = env.reset(seed=seed)
+        _, reward, _, _, info = env.step(env.action_of(DESIGN))
+        rewards.append(reward)
+    assert rewards[0] == rewards[1] and env.conditions.seed_free
+    assert obs[1] == pytest.approx(1e3 * sc.placed_profile().band_rms(sc.wavelengths), rel=1e-6)
+    direct = simulate(sc.replace(params=sc.params.replace(**DESIGN)), engine="newmark", progress=False)
+    ev = envs.evaluate(DESIGN, seed=7, scenario=sc, engine="newmark")
+    assert ev.seed == 0 and ev.metrics == direct.metrics()
+    assert -envs.evaluate(info["design"], seed=7, scenario=sc, engine="newmark").total == rewards[0]
