@@ -98,6 +98,19 @@ class Conditions:
                                  f"got {type(self.template).__name__}")
         check_settings(**self.settings())
 
+    def __hash__(self):
+        # every cache here is keyed on the conditions, and a Scenario's hash (its ~100
+        # parameters) costs as much as a tenth of a spectral step: hash each conditions once
+        h = self.__dict__.get("_hash")
+        if h is None:
+            h = hash(tuple(getattr(self, f.name) for f in fields(self)))
+            object.__setattr__(self, "_hash", h)
+        return h
+
+    def __getstate__(self):
+        # a string's hash differs between processes (vector envs pickle): never carry it over
+        return {k: v for k, v in self.__dict__.items() if k != "_hash"}
+
     def __getattr__(self, name):
         # only reached for names that are not attributes: the template's fields read through
         if name in _SCENARIO_FIELDS:
