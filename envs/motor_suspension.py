@@ -225,6 +225,14 @@ from .evaluation import (  # noqa: F401  (re-exported: the studies import them f
     sigmas_of)
 from .objective import DEFAULT_PENALTY
 
+__all__ = ["MotorSuspensionEnv", "register", "track_quality_mm", "ACTION_PARAMS", "DEFAULT_BOUNDS",
+           "SPEED_SCALE", "ROTOR_SCALE", "TRACK_QUALITY_MAX_MM",
+           # the evaluation service (envs.evaluation), re-exported: the studies import it from here
+           "BASELINES_KEPT", "BOUND_TOL", "SETTINGS", "SIGMA_METRICS", "ConditionFields",
+           "Conditions", "DesignConditions", "Evaluation", "as_conditions", "baseline_key",
+           "baseline_metrics", "conditions_of", "damper_terms", "evaluate", "evaluate_over_speeds",
+           "make_objective", "on_bound", "rubber_metrics", "sigmas_of"]
+
 ACTION_PARAMS = mounts.VARIABLES["viscous"]
 # every design variable's box (the viscous ones, the loss factors, the hydraulic dampers)
 DEFAULT_BOUNDS = dict(mounts.BOUNDS)
@@ -354,6 +362,26 @@ def _env_conditions(scenario, params, preset, params_file, speeds, kwargs: dict)
     return conditions_of(scenario=scenario.replace(**changes) if changes else scenario, **kwargs)
 
 
+def _reset_context(options: dict) -> dict:
+    """The episode's context chosen at reset (``speed_kmh``, ``irregularity``; the Scenario
+    checks their ranges)."""
+    context = {k: options[k] for k in ("speed_kmh", "irregularity") if k in options}
+    if "speed_kmh" in context:
+        v = context["speed_kmh"]
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"options['speed_kmh'] must be a number in [0, 600] km/h, "
+                                 f"got {v!r}")
+        context["speed_kmh"] = float(v)
+    return context
+
+
+def _seed_option(k) -> int:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+        raise ParameterError(f"options['irregularity_seed'] must be a non-negative "
+                             f"integer, got {k!r}")
+    return int(k)
+
+
 class MotorSuspensionEnv(gym.Env):
     __doc__ = __doc__
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -434,24 +462,14 @@ class MotorSuspensionEnv(gym.Env):
         if self.speeds is not None:
             speed = float(self.np_random.choice(self.speeds))
             self._set_episode_conditions(self.conditions.with_template(speed_kmh=speed))
-        context = {k: options[k] for k in ("speed_kmh", "irregularity") if k in options}
+        context = _reset_context(options)
         if context:
-            if "speed_kmh" in context:
-                v = context["speed_kmh"]
-                if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-                    raise ParameterError(f"options['speed_kmh'] must be a number in [0, 600] km/h, "
-                                         f"got {v!r}")
-                context["speed_kmh"] = float(v)
             # the Scenario's own checks, one clear line each
             self._set_episode_conditions(self._episode.with_template(**context))
         elif self.speeds is None:
             self._set_episode_conditions(self.conditions)
         if "irregularity_seed" in options:
-            k = options["irregularity_seed"]
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
-                raise ParameterError(f"options['irregularity_seed'] must be a non-negative "
-                                     f"integer, got {k!r}")
-            self._irregularity_seed = int(k)
+            self._irregularity_seed = _seed_option(options["irregularity_seed"])
         elif not (self.common_random_numbers and self._irregularity_seed is not None):
             self._irregularity_seed = int(self.np_random.integers(0, 2**31 - 1))
         self._episode_over = False
