@@ -6,69 +6,62 @@
 """
 from __future__ import annotations
 
-import time
-
 from .util.blas import single_thread
 from .util.compile_notice import compile_notice
 from .util.errors import ParameterError
 from .util.memory import available_memory  # noqa: F401  (read by check_memory; tests replace it)
 from .util.progress import PROGRESS_MIN_STEPS
-from .physics.scenario import Scenario, build
+from .physics.scenario import Scenario, build  # noqa: F401  (build: re-exported)
 from .analysis.results import Result, make_result  # noqa: F401  (make_result: re-exported)
 
-ENGINES = ("newmark", "exudyn", "spectral")
-DEFAULT_ENGINE = "exudyn"  # the multibody engine; Newmark is its independent cross-check
-# Engines whose result does not depend on Scenario.seed: the spectral engine gives the ensemble
-# (expected) values, so the irregularity realisation plays no role; caches keyed on the seed
-# (the env's Table 1 baseline) keep one entry for all seeds of these engines.
-SEED_FREE_ENGINES = frozenset({"spectral"})
+from .engines import registry as _registry
+
+DEFAULT_ENGINE = _registry.DEFAULT   # the multibody engine; Newmark is its independent cross-check
+
+
+def __getattr__(name):
+    """``ENGINES`` (every registered engine's name) and ``SEED_FREE_ENGINES`` (those whose
+    result does not depend on Scenario.seed: the spectral engine gives the ensemble values, so
+    the realisation plays no role; caches keyed on the seed, as the env's Table 1 baseline, keep
+    one entry for all seeds of these engines), read from the registry when asked for, so that
+    an engine registered later is among them."""
+    if name == "ENGINES":
+        return _registry.names()
+    if name == "SEED_FREE_ENGINES":
+        return frozenset(n for n in _registry.names() if _registry.get(n).seed_free)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def simulate(scenario: Scenario | None = None, engine: str = DEFAULT_ENGINE,
              progress: bool | None = None, newton: str | None = None,
-             kinematics: str | None = None) -> Result:
-    """Simulate ``scenario`` (default: Scenario()) with ``engine``; raises SolverError on failure.
+             kinematics: str | None = None, **options) -> Result:
+    """Simulate ``scenario`` (default: Scenario()) with the engine registered as ``engine``
+    (mbs.engines.names()); raises SolverError on failure.
 
     The time-domain engines return a Result (histories); ``engine="spectral"`` returns a
     SpectralResult (expected RMS values and PSDs of the linearised model, no histories).
     ``newton`` (exudyn engine only): "accelerated" (default) or "exudyn" (Exudyn's own Newton),
     see docs/exudyn.md. ``kinematics`` (exudyn engine only): "exact" (default, native Cartesian
-    spring-dampers) or "small-angle" (the other engines' kinematics)."""
+    spring-dampers) or "small-angle" (the other engines' kinematics). ``options``: the engine's
+    other declared options (exudyn: ``sensors_dir``, a folder for its sensor files, and
+    ``solution_file``, its solution file); None means not given. An option the engine does not
+    declare is refused naming it and the engine.
+
+    Every engine runs here: the memory check (time-domain engines), then on one BLAS thread
+    (an idle OpenBLAS thread spins for a while after each call and takes a core from the other
+    workers of a sweep or vector env) with the compile notice."""
     scenario = scenario or Scenario()
-    if engine not in ENGINES:
-        raise ParameterError(f"engine must be one of {ENGINES}, got {engine!r}")
-    if newton is not None and engine != "exudyn":
-        raise ParameterError(f"newton= selects the exudyn engine's Newton path; engine {engine!r} "
-                             "has none")
-    if kinematics is not None and engine != "exudyn":
-        raise ParameterError(f"kinematics= selects the exudyn engine's suspension elements; engine "
-                             f"{engine!r} has the model's small-angle kinematics only")
-    if engine != "spectral":
+    given = {k: v for k, v in dict(options, newton=newton, kinematics=kinematics).items()
+             if v is not None}
+    runner = _registry.get(engine)
+    options = _registry.resolve_options(engine, given)
+    if runner.time_domain:
         check_memory(scenario)
     if progress is None:
         progress = scenario.steps >= PROGRESS_MIN_STEPS
-    start = time.perf_counter()
-    if engine == "spectral":
-        from .engines import spectral
-        with single_thread(), compile_notice(engine):
-            return spectral.solve(scenario)
-    # Everything that calls BLAS runs on one thread, the transforms to body coordinates too:
-    # an idle OpenBLAS thread spins for a while after each call and takes a core from the
-    # other workers of a sweep or vector env.
-    with single_thread(), compile_notice(engine):
-        model = build(scenario)
-        if engine == "newmark":
-            from .engines import newmark
-            q, qd, qdd, P, zr = newmark.solve(model, progress=progress)
-        else:
-            from .engines import exudyn
-            q, qd, qdd, P, zr = exudyn.solve(model, progress=progress,
-                                             newton=newton or "accelerated",
-                                             kinematics=kinematics or "exact")
-        res = make_result(model, engine, q, qd, qdd, P, zr, start)
-        if engine == "exudyn":
-            res.inputs["kinematics"] = kinematics or "exact"
-        return res
+    # the notice under the engine's own name: its kernels, whatever name it is registered as
+    with single_thread(), compile_notice(getattr(runner, "name", "") or engine):
+        return runner.run(scenario, progress=progress, **options)
 
 
 def memory_estimate(sc: Scenario) -> int:

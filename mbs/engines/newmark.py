@@ -14,12 +14,15 @@ The rail mode shapes under each wheel change every step and are evaluated in the
 """
 from __future__ import annotations
 
+import time
+
 import numba
 import numpy as np
 
 from ..physics.contact import solve_compressions
 from ..util.errors import SolverError
-from ..physics.scenario import CoupledModel
+from ..physics.scenario import CoupledModel, build
+from .protocol import EngineBase, wants_progress
 from ..util.progress import progress_bar
 from ..physics.track import rail_modes
 from ..physics.track_basis import (FAST, TrackInverse, apply_inverse, newmark_predict, rail_flexibility,
@@ -209,3 +212,19 @@ def solve(model: CoupledModel, progress: bool = True):
                     "non-finite; try a smaller dt or check the parameters)", float(model.t[done]))
             bar.update(n1 - n0)
     return out_q, out_v, out_a, out_P, out_zr
+
+
+class NewmarkEngine(EngineBase):
+    """The registry's Newmark engine (mbs.engines.protocol.Engine): no run options."""
+    name = "newmark"
+
+    def run(self, scenario, progress: bool | None = None):
+        """The Result of ``scenario`` (histories in SI units; wall time from the model's build)."""
+        from ..analysis.results import make_result
+        start = time.perf_counter()
+        model = build(scenario)
+        return make_result(model, self.name, *solve(model, progress=wants_progress(progress, scenario)),
+                           start)
+
+
+ENGINE = NewmarkEngine()

@@ -80,5 +80,54 @@ def solve(model, progress: bool = True, newton: str = "accelerated", solution_fi
         system.release()
 
 
-__all__ = ["build_system", "solve", "ExudynSystem", "NEWTON_OPTIONS", "KINEMATICS", "REQUIRED_EXUDYN",
+from ..protocol import EngineBase, Option, wants_progress  # noqa: E402
+
+
+class ExudynEngine(EngineBase):
+    """The registry's Exudyn engine (mbs.engines.protocol.Engine): its Newton path, its
+    suspension elements, and two outputs Exudyn writes itself (sensor files, solution file)."""
+    name = "exudyn"
+    options = (
+        Option("newton", "accelerated", NEWTON_OPTIONS, cli="--newton",
+               help="exudyn engine only: its Newton path, 'accelerated' (default: the contact "
+                    "solved exactly in each update) or 'exudyn' (Exudyn's own modified Newton "
+                    "with the analytic contact Jacobian, ~14x the CPU on the ballasted track)",
+               elsewhere="newton= selects the exudyn engine's Newton path; engine {engine!r} "
+                         "has none"),
+        Option("kinematics", "exact", KINEMATICS, cli="--kinematics",
+               help="exudyn engine only: its suspension elements, 'exact' (default: native "
+                    "Cartesian spring-dampers between the attachment points) or 'small-angle' "
+                    "(the model's kinematics, as the other engines)",
+               elsewhere="kinematics= selects the exudyn engine's suspension elements; engine "
+                         "{engine!r} has the model's small-angle kinematics only"),
+        Option("sensors_dir", cli="--exudyn-sensors", metavar="DIR", output="folder",
+               help="exudyn engine only: write Exudyn sensors (car body, frame and motor "
+                    "accelerations, wheel-rail forces) to DIR/<sensor>.txt"),
+        Option("solution_file", cli="--exudyn-solution", metavar="FILE", output="file",
+               help="exudyn engine only: write Exudyn's solution file (coordinates every "
+                    "1 ms; opens in exudyn's SolutionViewer)"),
+    )
+
+    def run(self, scenario, progress: bool | None = None, newton: str = "accelerated",
+            kinematics: str = "exact", sensors_dir: str | None = None,
+            solution_file: str | None = None):
+        """The Result of ``scenario``; sensors_dir (a folder) and solution_file (a path): what
+        ExudynSystem.solve writes there."""
+        import time
+
+        from ...analysis.results import make_result
+        from ...physics.scenario import build
+        start = time.perf_counter()
+        model = build(scenario)
+        histories = solve(model, progress=wants_progress(progress, scenario), newton=newton,
+                          solution_file=solution_file, sensors_dir=sensors_dir,
+                          kinematics=kinematics)
+        res = make_result(model, self.name, *histories, start)
+        res.inputs["kinematics"] = kinematics
+        return res
+
+
+ENGINE = ExudynEngine()
+
+__all__ = ["ENGINE", "ExudynEngine", "build_system", "solve", "ExudynSystem", "NEWTON_OPTIONS", "KINEMATICS", "REQUIRED_EXUDYN",
            "AcceleratedNewtonUnavailable", "ABSOLUTE_TOLERANCE", "residual_resolution"]

@@ -47,3 +47,30 @@ from .receptance import (RECEPTANCE_DT, RECEPTANCE_LENGTH, RECEPTANCE_POSITIONS,
                          cache_info, clear_cache, track_receptance)
 from .result import SpectralResult
 from .system import LinearSystem, solve_batch
+from ..protocol import EngineBase, Refusal
+
+
+class SpectralEngine(EngineBase):
+    """The registry's spectral engine (mbs.engines.protocol.Engine): no run options, seed-free
+    (the ensemble values), no time histories; what the command line refuses for it."""
+    name = "spectral"
+    seed_free = True
+    time_domain = False
+    _NO_STEPS = ("the spectral engine works in the frequency domain and has no time integration; "
+                 "leave {names} out (or use a time-domain engine)")
+    refusals = (
+        Refusal(("wheel_flats", "rail_dips"),
+                "local defects are not stationary inputs, which is all the spectral engine "
+                "represents; use --engine newmark or exudyn"),
+        Refusal(("output",), "the spectral engine computes expected RMS values and PSDs, not "
+                             "time histories; use --json or --plot (or a time-domain engine)"),
+        Refusal(("dt",), _NO_STEPS), Refusal(("newmark_beta",), _NO_STEPS),
+        Refusal(("newmark_gamma",), _NO_STEPS),
+    )
+
+    def run(self, scenario, progress: bool | None = None):
+        """The SpectralResult of ``scenario`` (milliseconds: no progress bar)."""
+        return solve(scenario)
+
+
+ENGINE = SpectralEngine()
