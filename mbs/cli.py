@@ -6,6 +6,8 @@ import argparse
 import json
 import re
 import sys
+from collections.abc import Callable
+from dataclasses import MISSING, dataclass, fields
 
 from .util.blas import preset_single_thread
 
@@ -16,9 +18,10 @@ import numpy as np  # noqa: E402
 from .excitation import irregularity
 from .physics.contact import TREADS
 from .util.errors import ParameterError, SolverError
-from .physics.scenario import Scenario
+from . import engines
+from .physics.scenario import Scenario, Spelling, refuse_ignored
 from .physics.parameters import Parameters, parse_assignments
-from .simulation import DEFAULT_ENGINE, ENGINES, simulate
+from .simulation import DEFAULT_ENGINE, simulate
 from .physics.slab import SLAB_BASES
 from .physics.track import TRACK_OPTIONS
 from .physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS, ROTOR_OPTIONS, carbody_bending_modes
@@ -70,7 +73,7 @@ def _parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="run one vehicle-track simulation and print a summary",
                          formatter_class=fmt)
-    sim.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
+    sim.add_argument("--engine", choices=engines.names(), default=DEFAULT_ENGINE,
                      help="exudyn or newmark (time domain), or spectral (expected RMS of the "
                           "linearised model, milliseconds, no maxima or histories)")
     sim.add_argument("--speed", type=float, default=250.0, metavar="KMH", help="train speed (km/h)")
@@ -152,20 +155,9 @@ def _parser() -> argparse.ArgumentParser:
                           "wheel-rail forces and rail deflections under the wheels")
     sim.add_argument("--quiet", action="store_true",
                      help="no progress bar (the summary table is still printed on stdout)")
-    sim.add_argument("--newton", choices=("accelerated", "exudyn"), default=None,
-                     help="exudyn engine only: its Newton path, 'accelerated' (default: the contact "
-                          "solved exactly in each update) or 'exudyn' (Exudyn's own modified Newton "
-                          "with the analytic contact Jacobian, ~14x the CPU on the ballasted track)")
-    sim.add_argument("--kinematics", choices=("exact", "small-angle"), default=None,
-                     help="exudyn engine only: its suspension elements, 'exact' (default: native "
-                          "Cartesian spring-dampers between the attachment points) or 'small-angle' "
-                          "(the model's kinematics, as the other engines)")
-    sim.add_argument("--exudyn-sensors", metavar="DIR", default=None,
-                     help="exudyn engine only: write Exudyn sensors (car body, frame and motor "
-                          "accelerations, wheel-rail forces) to DIR/<sensor>.txt")
-    sim.add_argument("--exudyn-solution", metavar="FILE", default=None,
-                     help="exudyn engine only: write Exudyn's solution file (coordinates every "
-                          "1 ms; opens in exudyn's SolutionViewer)")
+    for option in _engine_options():
+        sim.add_argument(option.cli, choices=option.choices, default=None, metavar=option.metavar,
+                         help=option.help)
 
     an = sub.add_parser("animate", help="side-view animation of a run saved with --output .npz",
                         formatter_class=fmt)
@@ -383,107 +375,171 @@ def _carbody_modes(args) -> int:
     return carbody_bending_modes(args.carbody, 2 if args.carbody_modes is None else args.carbody_modes)
 
 
-def _refuse_ignored(args) -> None:
-    """Options that this run would ignore are refused (one line naming the option and why)."""
-    given = lambda value: value is not None                                      # noqa: E731
-    checks = [
-        ("--slab-base", given(args.slab_base) and args.track != "slab",
-         f"applies to --track slab only, not {args.track}"),
-        ("--slab-modes", given(args.slab_modes) and args.track != "slab",
-         f"applies to --track slab only, not {args.track}"),
-        ("--sleepers", given(args.sleepers) and args.track == "rigid", "the rigid track has no sleepers"),
-        ("--modes", given(args.modes) and args.track == "rigid", "the rigid track has no rail modes"),
-        ("--seed", given(args.seed) and given(args.profile),
-         "--profile replaces the random profile, so no realisation is drawn"),
-        ("--profile-start", given(args.profile_start) and not given(args.profile),
-         "places a measured profile (--profile), and none is given"),
-        ("--wavelengths", given(args.wavelengths) and args.irregularity == "none"
-         and not given(args.profile), "--irregularity none has no random profile to band-limit"),
-        ("--irregularity-scale", given(args.irregularity_scale) and args.irregularity == "none",
-         "--irregularity none has no random profile to scale"),
-    ]
-    for option, ignored, why in checks:
-        if ignored:
-            raise ParameterError(f"{option}: {why}; leave it out")
+@dataclass(frozen=True)
+class _ScenarioOption:
+    """A command-line option of ``simulate`` and the Scenario field it sets. ``convert``:
+    (parsed value, option) -> the field's value (None: as parsed). Options that share a field
+    (--rail-dip and --dipped-joint: rail_dips) add their tuples up, in this table's order."""
+    option: str
+    field: str
+    convert: Callable | None = None
+
+    @property
+    def dest(self) -> str:
+        return _dest(self.option)
+
+
+def _dest(option: str) -> str:
+    return option[2:].replace("-", "_")
+
+
+def _dips(shape: str):
+    return lambda given, option: tuple((*d, shape) for d in given)
+
+
+def _flats(shape: str):
+    return lambda given, option: tuple((_integer(option, "I", i), _float(option, length), shape)
+                                       for i, length in given)
+
+
+def _polygons(given, option) -> tuple:
+    return tuple((_integer(option, "I", i), _integer(option, "ORDER", n), _float(option, a))
+                 for i, n, a in given)
+
+
+# The one table of `simulate`'s scenario options. An option left out (None, or an empty list)
+# leaves its field at the Scenario's default, which is the option's documented default.
+SCENARIO_OPTIONS = (
+    _ScenarioOption("--speed", "speed_kmh"), _ScenarioOption("--duration", "duration"),
+    _ScenarioOption("--dt", "dt"), _ScenarioOption("--track", "track"),
+    _ScenarioOption("--slab-base", "slab_base"), _ScenarioOption("--slab-modes", "slab_modes"),
+    _ScenarioOption("--irregularity", "irregularity"),
+    _ScenarioOption("--wavelengths", "wavelengths", lambda given, option: tuple(given)),
+    _ScenarioOption("--profile", "profile"), _ScenarioOption("--profile-start", "profile_start"),
+    _ScenarioOption("--seed", "seed"),
+    _ScenarioOption("--irregularity-scale", "irregularity_scale"),
+    _ScenarioOption("--rail-dip", "rail_dips", _dips("cosine")),
+    _ScenarioOption("--dipped-joint", "rail_dips", _dips("joint")),
+    _ScenarioOption("--wheel-flat", "wheel_flats", _flats("sharp")),
+    _ScenarioOption("--rounded-flat", "wheel_flats", _flats("rounded")),
+    _ScenarioOption("--wheel-polygon", "wheel_polygons", _polygons),
+    _ScenarioOption("--motor", "motor"), _ScenarioOption("--motor-rotor", "motor_rotor"),
+    _ScenarioOption("--rotor-speed", "rotor_speed"), _ScenarioOption("--tread", "tread"),
+    _ScenarioOption("--carbody", "carbody"), _ScenarioOption("--carbody-modes", "carbody_modes"),
+    _ScenarioOption("--discard", "discard"), _ScenarioOption("--sleepers", "n_sleepers"),
+    _ScenarioOption("--modes", "n_modes"), _ScenarioOption("--beta", "newmark_beta"),
+    _ScenarioOption("--gamma", "newmark_gamma"),
+)
+
+
+def _given(value) -> bool:
+    return value is not None and not (isinstance(value, list) and not value)
+
+
+def _options_of(name: str) -> list[str]:
+    """The command-line options of a Scenario field (or of another input, as "output")."""
+    return [o.option for o in SCENARIO_OPTIONS if o.field == name] or ["--" + name.replace("_", "-")]
+
+
+class _OptionSpelling(Spelling):
+    """The Scenario's refusals in the command line's words: --track slab, not track='slab'."""
+
+    def name(self, field: str) -> str:
+        return _options_of(field)[0]
+
+    def setting(self, field: str, value) -> str:
+        return f"{self.name(field)} {value}"
+
+    def value(self, value) -> str:
+        return str(value)
+
+
+def _scenario_values(args) -> tuple[dict, set]:
+    """The Scenario's fields as the options give them (over its defaults, unconverted) and the
+    fields whose options were given."""
+    values = {f.name: f.default for f in fields(Scenario) if f.default is not MISSING}
+    given = set()
+    for o in SCENARIO_OPTIONS:
+        value = getattr(args, o.dest)
+        if _given(value) and o.field not in given:  # the rules read the simple fields only
+            values[o.field] = value
+            given.add(o.field)
+    return values, given
+
+
+def _scenario(args, params: Parameters) -> Scenario:
+    """The Scenario of ``simulate``'s options (SCENARIO_OPTIONS) on ``params``."""
+    kw = {}
+    for o in SCENARIO_OPTIONS:
+        value = getattr(args, o.dest)
+        if not _given(value):
+            continue
+        value = o.convert(value, o.option) if o.convert else value
+        kw[o.field] = kw[o.field] + value if o.field in kw else value
+    return Scenario(params=params, **kw)
+
+
+def _engine_options(engine: str | None = None) -> list:
+    """The command-line options (mbs.engines.protocol.Option with a ``cli``) of ``engine``, or
+    of every registered engine (each command-line option once)."""
+    found = {}
+    for name in (engine,) if engine else engines.names():
+        for option in engines.get(name).options:
+            if option.cli:
+                found.setdefault(option.cli, option)
+    return list(found.values())
+
+
+def _refuse_for_engine(args) -> None:
+    """The selected engine's refusals (mbs.engines.protocol.Refusal) of options given."""
+    for refusal in engines.get(args.engine).refusals:
+        options = [o for name in refusal.inputs for o in _options_of(name)]
+        if any(_given(getattr(args, _dest(o), None)) for o in options):
+            names = ", ".join(options)
+            raise ParameterError(f"{names}: {refusal.why.format(names=names)}")
+
+
+def _run_options(args) -> dict:
+    """The selected engine's options as given (keyword -> value); another engine's option given
+    is refused, naming the engines it applies to."""
+    own = {o.cli for o in _engine_options(args.engine)}
+    for option in _engine_options():
+        if option.cli not in own and getattr(args, _dest(option.cli)) is not None:
+            owners = [n for n in engines.names()
+                      if any(o.cli == option.cli for o in engines.get(n).options)]
+            raise ParameterError(f"{option.cli} applies to the {' or '.join(owners)} engine only "
+                                 f"(--engine {owners[0]}), not {args.engine!r}")
+    return {o.name: getattr(args, _dest(o.cli)) for o in _engine_options(args.engine)
+            if getattr(args, _dest(o.cli)) is not None}
+
+
+def _check_run_outputs(args) -> list[str]:
+    """Refuse, before any work, outputs that cannot be written; returns the engines' output
+    options given (reported as written after the run)."""
+    declared = [o for o in _engine_options() if o.output]
+    _check_outputs(("--output", args.output, (".npz", ".csv")), ("--json", args.json, ()),
+                   ("--plot", args.plot, (".png", ".pdf", ".svg")),
+                   *((o.cli, getattr(args, _dest(o.cli)), ()) for o in declared
+                     if o.output == "file"))
+    for o in declared:
+        if o.output == "folder":
+            _check_folder(o.cli, getattr(args, _dest(o.cli)))
+    return [o.cli for o in declared if getattr(args, _dest(o.cli)) is not None]
 
 
 def _simulate(args) -> int:
-    _check_outputs(("--output", args.output, (".npz", ".csv")), ("--json", args.json, ()),
-                   ("--plot", args.plot, (".png", ".pdf", ".svg")),
-                   ("--exudyn-solution", args.exudyn_solution, ()))
-    _check_folder("--exudyn-sensors", args.exudyn_sensors)
-    if args.engine == "spectral" and (args.wheel_flat or args.rounded_flat or args.rail_dip
-                                      or args.dipped_joint):
-        raise ParameterError("--wheel-flat, --rounded-flat, --rail-dip, --dipped-joint: local "
-                             "defects are not stationary inputs, which is all the spectral engine "
-                             "represents; use --engine newmark or exudyn")
-    if args.engine == "spectral" and args.output:
-        raise ParameterError("--output: the spectral engine computes expected RMS values and PSDs, "
-                             "not time histories; use --json or --plot (or a time-domain engine)")
-    if args.engine == "spectral":
-        for option, value in (("--dt", args.dt), ("--beta", args.beta), ("--gamma", args.gamma)):
-            if value is not None:
-                raise ParameterError(f"{option}: the spectral engine works in the frequency domain "
-                                     f"and has no time integration; leave {option} out (or use a "
-                                     "time-domain engine)")
-    _refuse_ignored(args)
-    modes = _carbody_modes(args)
-    kw = {}
-    if args.sleepers is not None:
-        kw["n_sleepers"] = args.sleepers
-    if args.modes is not None:
-        kw["n_modes"] = args.modes
-    if args.slab_modes is not None:
-        kw["slab_modes"] = args.slab_modes
+    written = _check_run_outputs(args)
+    _refuse_for_engine(args)
+    values, given = _scenario_values(args)
+    refuse_ignored(values, lambda rule: rule.field in given, _OptionSpelling())
+    _carbody_modes(args)
     loaded = _loaded(args)
     _print_param_notes(loaded)
-    sc = Scenario(params=loaded.params, speed_kmh=args.speed, duration=args.duration,
-                  dt=5e-4 if args.dt is None else args.dt,
-                  track=args.track, slab_base=args.slab_base or "rigid",
-                  irregularity=args.irregularity, seed=args.seed or 0,
-                  wavelengths=tuple(args.wavelengths) if args.wavelengths else None,
-                  motor=args.motor, rotor_speed=args.rotor_speed, motor_rotor=args.motor_rotor,
-                  tread=args.tread, discard=args.discard,
-                  newmark_beta=0.25 if args.beta is None else args.beta,
-                  newmark_gamma=0.5 if args.gamma is None else args.gamma,
-                  carbody=args.carbody, carbody_modes=modes or 2,
-                  irregularity_scale=1.0 if args.irregularity_scale is None else args.irregularity_scale,
-                  profile=args.profile, profile_start=args.profile_start,
-                  rail_dips=tuple((*d, "cosine") for d in args.rail_dip)
-                  + tuple((*d, "joint") for d in args.dipped_joint),
-                  wheel_flats=tuple((_integer("--wheel-flat", "I", i), _float("--wheel-flat", l), "sharp")
-                                    for i, l in args.wheel_flat)
-                  + tuple((_integer("--rounded-flat", "I", i), _float("--rounded-flat", l), "rounded")
-                          for i, l in args.rounded_flat),
-                  wheel_polygons=tuple((_integer("--wheel-polygon", "I", i),
-                                        _integer("--wheel-polygon", "ORDER", n),
-                                        _float("--wheel-polygon", a)) for i, n, a in args.wheel_polygon),
-                  **kw)
-    exudyn_only = {"--newton": args.newton, "--kinematics": args.kinematics,
-                   "--exudyn-sensors": args.exudyn_sensors,
-                   "--exudyn-solution": args.exudyn_solution}
-    for option, value in exudyn_only.items():
-        if value is not None and args.engine != "exudyn":
-            raise ParameterError(f"{option} applies to the exudyn engine only (--engine exudyn), "
-                                 f"not {args.engine!r}")
-    progress = False if args.quiet else None
-    if args.exudyn_sensors is not None or args.exudyn_solution is not None:
-        from .util.blas import single_thread
-        from .engines.exudyn import build_system
-        with single_thread():
-            system = build_system(sc, kinematics=args.kinematics or "exact")
-            try:
-                res = system.solve(newton=args.newton or "accelerated", progress=progress,
-                                   solution_file=args.exudyn_solution,
-                                   sensors_dir=args.exudyn_sensors)
-            finally:
-                system.release()
-        for path in (args.exudyn_sensors, args.exudyn_solution):
-            if path is not None:
-                print(f"wrote {path}", file=sys.stderr)
-    else:
-        res = simulate(sc, engine=args.engine, progress=progress, newton=args.newton,
-                       kinematics=args.kinematics)
+    sc = _scenario(args, loaded.params)
+    options = _run_options(args)
+    res = simulate(sc, engine=args.engine, progress=False if args.quiet else None, **options)
+    for option in written:
+        print(f"wrote {getattr(args, _dest(option))}", file=sys.stderr)
     res.inputs["parameter_sources"] = loaded.record()
     print(res.summary())
     for w in res.warnings:              # also in the JSON ("warnings", "outside_validity")

@@ -474,11 +474,9 @@ def grid(base: dict, axes) -> list[dict]:
 
 def check_cases(cases: list[dict]) -> None:
     """Refuse, before any work, cases that cannot run (unknown symbol or engine, bad values)."""
-    from mbs import ParameterError
-    from mbs.simulation import ENGINES
+    from mbs import ParameterError, engines
     for c in cases:
-        if c.get("engine", "newmark") not in ENGINES:
-            raise ParameterError(f"engine must be one of {ENGINES}, got {c.get('engine')!r}")
+        engines.get(c.get("engine", "newmark"))   # an unknown name: refused, naming the engines
         try:
             scenario_of(c)
         except ParameterError:
@@ -490,7 +488,7 @@ def check_cases(cases: list[dict]) -> None:
 def _parser() -> argparse.ArgumentParser:
     from mbs.physics.contact import TREADS
     from mbs.excitation.irregularity import IRREGULARITY_OPTIONS
-    from mbs.simulation import ENGINES
+    from mbs.engines import names as engine_names
     from mbs.physics.track import TRACK_OPTIONS
     from mbs.physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS
 
@@ -514,7 +512,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="simulated time per case (s); shorter than simulate's 10 s: a sweep "
                          "runs many cases")
     ap.add_argument("--seed", type=int, default=None, help="irregularity realisation (default 0)")
-    ap.add_argument("--engine", default="newmark", choices=ENGINES,
+    ap.add_argument("--engine", default="newmark", choices=engine_names(),
                     help="simulation engine; not simulate's exudyn: Newmark solves the same "
                          "model ~25 times faster, which a sweep of many cases needs")
     # the scenario options of `mbs simulate`; left out of the cases unless given, so that the

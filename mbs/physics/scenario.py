@@ -13,6 +13,7 @@ positions and window shifts per time step, irregularity seen by each wheel, stat
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -271,30 +272,9 @@ class Scenario:
         return self.n_modes if self.n_modes is not None else DEFAULT_MODES_PER_SLEEPER * self.n_sleepers
 
     def _check_ignored(self) -> None:
-        """Refuse an input this scenario would ignore (one line naming it): an option of another
-        track, the random profile's settings without a random profile, a profile's start
-        without a profile."""
-        def refuse(name, why):
-            raise ParameterError(f"{name}: {why}; leave it out")
-        if self.track != "slab":
-            if self.slab_modes is not None:
-                refuse("slab_modes", f"applies to track='slab' only, not {self.track!r}")
-            if self.slab_base != "rigid":
-                refuse("slab_base", f"applies to track='slab' only, not {self.track!r}")
-        if self.track == "rigid":
-            if self.n_modes is not None:
-                refuse("n_modes", "the rigid track has no rail modes")
-            if self.n_sleepers not in (None, DEFAULT_SLEEPERS):
-                refuse("n_sleepers", "the rigid track has no sleepers")
-        if self.profile is not None and self.seed != 0:
-            refuse("seed", "a measured profile replaces the random one, so no realisation is drawn")
-        if self.profile is None and self.profile_start is not None:
-            refuse("profile_start", "places a measured profile, and no profile is given")
-        if self.profile is None and self.irregularity == "none":
-            if self.wavelengths is not None:
-                refuse("wavelengths", "irregularity='none' has no random profile to band-limit")
-            if self.irregularity_scale != 1.0:
-                refuse("irregularity_scale", "irregularity='none' has no random profile to scale")
+        """Refuse an input this scenario would ignore (IGNORED_INPUTS: one line naming it). Here
+        an input counts as given when it differs from the field's default."""
+        refuse_ignored(vars(self), lambda rule: not rule.is_unset(getattr(self, rule.field)))
 
     # the parameter symbols __post_init__ never reads (with motor_rotor="lumped"): the motor
     # suspension a design search varies
@@ -350,6 +330,77 @@ class Scenario:
         if self.carbody == "rigid":
             d.update(carbody_modes=None)
         return d
+
+
+class Spelling:
+    """How a refusal names the inputs: here as the Scenario's fields (``slab_base``,
+    ``track='slab'``); the command line spells them as its options (``--slab-base``,
+    ``--track slab``)."""
+
+    def name(self, field: str) -> str:
+        return field
+
+    def setting(self, field: str, value) -> str:
+        return f"{field}={value!r}"
+
+    def value(self, value) -> str:
+        return repr(value)
+
+
+@dataclass(frozen=True)
+class Ignored:
+    """An input that a run would ignore, refused: ``field`` when it is given and
+    ``ignored(values)`` holds (values: the run's inputs by field). ``why(spelling, values)``:
+    the reason, naming other inputs through the spelling. ``unset``: the field's values that
+    mean "not given" to a Scenario, which cannot tell a default from a value given."""
+    field: str
+    ignored: Callable[[Mapping], bool]
+    why: Callable[[Spelling, Mapping], str]
+    unset: tuple = (None,)
+
+    def is_unset(self, value) -> bool:
+        return any(value is u if u is None else (np.ndim(value) == 0 and value == u)
+                   for u in self.unset)
+
+
+def _other_track(s: Spelling, v: Mapping) -> str:
+    return f"applies to {s.setting('track', 'slab')} only, not {s.value(v['track'])}"
+
+
+def _no_random_profile(v: Mapping) -> bool:
+    return v["profile"] is None and v["irregularity"] == "none"
+
+
+# The one list of ignored inputs: the Scenario applies it (an input given = not at its
+# default), the command line too (an input given = its option given), in the options' words.
+IGNORED_INPUTS = (
+    Ignored("slab_modes", lambda v: v["track"] != "slab", _other_track),
+    Ignored("slab_base", lambda v: v["track"] != "slab", _other_track, ("rigid",)),
+    Ignored("n_modes", lambda v: v["track"] == "rigid", lambda s, v: "the rigid track has no rail modes"),
+    Ignored("n_sleepers", lambda v: v["track"] == "rigid",
+            lambda s, v: "the rigid track has no sleepers", (None, DEFAULT_SLEEPERS)),
+    Ignored("seed", lambda v: v["profile"] is not None,
+            lambda s, v: f"{s.name('profile')} replaces the random profile, so no realisation "
+                         "is drawn", (0,)),
+    Ignored("profile_start", lambda v: v["profile"] is None,
+            lambda s, v: f"places a measured profile ({s.name('profile')}), and none is given"),
+    Ignored("wavelengths", _no_random_profile,
+            lambda s, v: f"{s.setting('irregularity', 'none')} has no random profile to band-limit"),
+    Ignored("irregularity_scale", _no_random_profile,
+            lambda s, v: f"{s.setting('irregularity', 'none')} has no random profile to scale",
+            (1.0,)),
+)
+
+
+def refuse_ignored(values: Mapping, given: Callable[[Ignored], bool],
+                   spelling: Spelling = Spelling()) -> None:
+    """ParameterError "<input>: <why>; leave it out" for the first rule of IGNORED_INPUTS whose
+    input is ``given`` (a test of the rule) and ignored with ``values`` (the run's inputs by
+    Scenario field)."""
+    for rule in IGNORED_INPUTS:
+        if given(rule) and rule.ignored(values):
+            raise ParameterError(f"{spelling.name(rule.field)}: {rule.why(spelling, values)}; "
+                                 "leave it out")
 
 
 @dataclass
