@@ -114,7 +114,7 @@ def test_no_import_cycles():
 def test_the_checker_sees_lazy_imports_and_cycles():
     """The graph holds imports inside functions (the kind that made the old cycle)."""
     assert "mbs.analysis.results" in GRAPH["mbs.engines.exudyn.system"]
-    assert "mbs.engines.spectral" in GRAPH["mbs.simulation"]        # lazy, in simulate()
+    assert "mbs.engines.spectral" in GRAPH["mbs.engines.registry"]  # lazy, in _builtin()
 
 
 def test_at_most_eight_modules_at_the_top_and_a_docstring_per_subpackage():

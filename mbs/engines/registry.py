@@ -18,7 +18,6 @@ arguments). One that cannot be loaded is skipped with a RuntimeWarning naming it
 """
 from __future__ import annotations
 
-import importlib
 import warnings
 
 from ..util.errors import ParameterError
@@ -26,7 +25,7 @@ from .protocol import Engine, Option
 
 ENTRY_POINT_GROUP = "mbs.engines"
 DEFAULT = "exudyn"      # the multibody engine; Newmark is its independent cross-check
-# name -> the module holding its ENGINE, imported on first use (kept in this order: names())
+# name -> the module holding its ENGINE (imported on first use by _builtin), in names()' order
 BUILTIN = {"newmark": "mbs.engines.newmark", "exudyn": "mbs.engines.exudyn",
            "spectral": "mbs.engines.spectral"}
 
@@ -48,9 +47,20 @@ def get(name: str) -> Engine:
         return _added[name]
     if name in BUILTIN:
         if name not in _loaded:
-            _loaded[name] = importlib.import_module(BUILTIN[name]).ENGINE
+            _loaded[name] = _builtin(name)
         return _loaded[name]
     raise ParameterError(f"engine must be one of {names()}, got {name!r}")
+
+
+def _builtin(name: str) -> Engine:
+    """A built-in engine's ENGINE, its module imported now (exudyn, numba: not at import mbs)."""
+    if name == "newmark":
+        from . import newmark as module
+    elif name == "exudyn":
+        from . import exudyn as module
+    else:
+        from . import spectral as module
+    return module.ENGINE
 
 
 def register(name: str, engine, replace: bool = False) -> None:
