@@ -33,7 +33,8 @@ import numpy as np
 
 from mbs import Parameters, ParameterError, Scenario, simulate
 from mbs.physics import mounts
-from mbs.simulation import DEFAULT_ENGINE, ENGINES, SEED_FREE_ENGINES
+from mbs import engines as _engines
+from mbs.simulation import DEFAULT_ENGINE
 from mbs.util.blas import single_thread
 from mbs.util.cache import BoundedCache
 
@@ -50,8 +51,7 @@ def check_settings(engine: str = DEFAULT_ENGINE, mount: str = "viscous",
                    mount_reference=mounts.DEFAULT_REFERENCE, damper_cost: float = 0.0,
                    damper_limit: float | None = None) -> None:
     """Refuse an evaluation setting outside its range (ParameterError naming it)."""
-    if engine not in ENGINES:
-        raise ParameterError(f"engine must be one of {ENGINES}, got {engine!r}")
+    _engines.get(engine)     # refuses an unknown name with the registered ones (later ones too)
     mounts.check_mount(mount)
     mounts.check_reference(mount_reference)
     if not (isinstance(damper_cost, (int, float)) and math.isfinite(damper_cost) and damper_cost >= 0):
@@ -129,7 +129,7 @@ class Conditions:
     @property
     def seed_free(self) -> bool:
         """True when the realisation plays no role: a seed-free engine or a measured profile."""
-        return self.engine in SEED_FREE_ENGINES or self.template.profile is not None
+        return _engines.get(self.engine).seed_free or self.template.profile is not None
 
     def table1(self) -> "Conditions":
         """These conditions with the base vehicle's own (viscous) hangers: the reference design
