@@ -179,8 +179,9 @@ def main(argv=None):
     if args.before:
         side_by_side(args)
         return
-    from envs.motor_suspension import DesignConditions, evaluate, make_objective
-    cond = DesignConditions(engine="spectral")
+    from envs.motor_suspension import evaluate, make_objective
+    from envs.evaluation import conditions_of
+    cond = conditions_of(engine="spectral")
     obj = make_objective(OBJECTIVE, CONSTRAINTS, conditions=cond)
     variants = {
         "paper": lambda d: evaluate(d, conditions=cond),

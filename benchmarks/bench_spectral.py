@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from envs.motor_suspension import DEFAULT_BOUNDS, SIGMA_METRICS, DesignConditions, evaluate
+from envs.evaluation import conditions_of
+from envs.motor_suspension import DEFAULT_BOUNDS, SIGMA_METRICS, evaluate
 from mbs import Scenario
 from mbs.engines import spectral
 
@@ -62,7 +63,7 @@ def main(argv=None):
         else:
             os.environ["MBS_CACHE"] = old
 
-    cond = DesignConditions(engine="spectral")
+    cond = conditions_of(engine="spectral")
     designs = random_designs(100000)
     evaluate({}, conditions=cond)                        # baseline, receptance, JIT
     it = iter(range(10**9))

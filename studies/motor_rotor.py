@@ -9,7 +9,7 @@
    (spectral expected RMS, and the Newmark maximum over a short run), as a share of g0.
 3. How the magnetic pull (B0) and the bearing stiffness (Kbr) shift the rotor modes (the
    vehicle's eigen analysis, mbs.analysis.modes, beside the closed form with the stator held).
-4. The motor suspension design of studies.suspension_tradeoffs with the separate rotor at 250 km/h:
+4. The motor suspension design of studies.tradeoffs with the separate rotor at 250 km/h:
    the Table 1 and the trade-off study's recommended designs under both rotor models, and the
    constrained optimum (the study's objective and constraints, CMA-ES) rerun with the rotor.
 

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from envs.motor_suspension import DEFAULT_BOUNDS, SIGMA_METRICS, DesignConditions, evaluate
+from envs.evaluation import conditions_of
+from envs.motor_suspension import DEFAULT_BOUNDS, SIGMA_METRICS, evaluate
 from mbs import Scenario
 from mbs.engines import spectral
 
@@ -127,7 +128,7 @@ def main(argv=None):
                 break
     designs = [dict(zip(SYMBOLS, X[i])) for i in chosen] + [dict(zip(SYMBOLS, TABLE1))]
     spec_obj = [float(J[i]) for i in chosen] + [3.0]
-    cond = DesignConditions(engine=args.verify_engine, speed_kmh=args.speed, params=base_overrides)
+    cond = conditions_of(engine=args.verify_engine, speed_kmh=args.speed, params=base_overrides)
     td_obj = []
     with tqdm(total=len(designs) * args.seeds, desc=f"verify, {args.verify_engine}") as bar:
         for d in designs:

@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-from envs.motor_suspension import SIGMA_METRICS, DesignConditions, on_bound
+from envs.evaluation import conditions_of
+from envs.motor_suspension import SIGMA_METRICS, on_bound
 from envs.objective import Objective, score_arrays
 from mbs import Parameters
 from mbs.engines import spectral
@@ -141,7 +142,7 @@ class Evaluator:
 
     def __init__(self, speed: float, spectrum: str | None = None, params: tuple = ()):
         self.speed, self.spectrum = speed, spectrum
-        self.sc = DesignConditions(engine="spectral", speed_kmh=speed, irregularity=spectrum,
+        self.sc = conditions_of(engine="spectral", speed_kmh=speed, irregularity=spectrum,
                                    params=params).scenario({}, 0)
         self.p = self.sc.params
         self.baseline = {k: float(v[0]) for k, v in self.metrics(table1_row(self.p)).items()}

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envs.motor_suspension import DesignConditions
+from envs.evaluation import conditions_of
 from mbs.physics import mounts
 from studies.tradeoffs.common import pyplot
 from studies.tradeoffs.schema import Design, HystereticGap
@@ -34,13 +34,13 @@ def hysteretic_gap(design: Design, speed: float, label: str, n: int = 240) -> Hy
     Holds the RMS ratios hysteretic / equivalent viscous (the unbalance line aside: it is
     exact when mapped at the rotor frequency) and the PSDs. ``speed`` km/h."""
     from mbs.engines.spectral.api import psd
-    cond = DesignConditions(engine="spectral", speed_kmh=speed, mount="elastomer")
+    cond = conditions_of(engine="spectral", speed_kmh=speed, mount="elastomer")
     visc_sc = cond.scenario(design, 0)
     top = 0.999 * visc_sc.speed / min(visc_sc.wavelengths)     # the band edge: no input above
     f = np.logspace(np.log10(0.3), np.log10(top), n)
     visc = psd(visc_sc, f, HYST_NAMES)
     hyst = {k: np.zeros(n) for k in HYST_NAMES}
-    plain = DesignConditions(engine="spectral", speed_kmh=speed)
+    plain = conditions_of(engine="spectral", speed_kmh=speed)
     for j, fj in enumerate(f):
         w = 2 * math.pi * fj
         d = {"Km1": design["Km1"], "Km2": design["Km2"],

@@ -9,7 +9,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 from tqdm import tqdm
 
-from envs.motor_suspension import SIGMA_METRICS, DesignConditions
+from envs.evaluation import conditions_of
+from envs.motor_suspension import SIGMA_METRICS
 from mbs import Parameters, shock, simulate
 from studies.tradeoffs.common import DEL_KEYS, FRAME_KEYS
 from studies.tradeoffs.schema import TimeDomainRun
@@ -23,7 +24,7 @@ def td_run(job: TimeDomainRun) -> TimeDomainRun:
     """The job with its metrics: TD_KEYS of a random-profile run, or mbs.shock's of a shock case."""
     p = Parameters().replace(**job.design)         # checks the design on either path
     if job.kind == "random":
-        sc = DesignConditions(engine=job.engine, speed_kmh=job.speed, duration=job.duration,
+        sc = conditions_of(engine=job.engine, speed_kmh=job.speed, duration=job.duration,
                               discard=job.discard).scenario(job.design, job.seed)
         m = simulate(sc, engine=job.engine, progress=False).metrics()
         return dataclasses.replace(job, metrics={k: m[k] for k in TD_KEYS})
