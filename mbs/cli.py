@@ -101,6 +101,9 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--profile-start", type=float, default=None, metavar="X",
                      help="track position (m) of the profile's first sample; the leading wheel "
                           "starts at 0 (default: the first sample under the last wheelset)")
+    sim.add_argument("--profile-filter", choices=("on", "off"), default=None,
+                     help="band-filter the measured profile to --wavelengths (default: on only "
+                          "when --wavelengths is given)")
     sim.add_argument("--seed", type=int, default=None, help="irregularity realisation (default 0)")
     sim.add_argument("--irregularity-scale", type=float, default=None, metavar="S",
                      help="multiplies the random profile (the spectral engine's input PSD by S^2)")
@@ -141,6 +144,9 @@ def _parser() -> argparse.ArgumentParser:
                           "receptance within 1 %% of a long track's, docs/slab.md)")
     sim.add_argument("--modes", type=int, default=None, metavar="N",
                      help="rail modes of the track window, default 3 per sleeper bay")
+    sim.add_argument("--recycle-track", choices=("on", "off"), default=None,
+                     help="shift the track window with the vehicle one sleeper bay at a time "
+                          "(default on); off: one fixed window, which must then hold the whole run")
     sim.add_argument("--beta", type=float, default=None,
                      help="Newmark beta of the time integration, default 0.25 (time-domain engines)")
     sim.add_argument("--gamma", type=float, default=None,
@@ -416,6 +422,7 @@ SCENARIO_OPTIONS = (
     _ScenarioOption("--irregularity", "irregularity"),
     _ScenarioOption("--wavelengths", "wavelengths", lambda given, option: tuple(given)),
     _ScenarioOption("--profile", "profile"), _ScenarioOption("--profile-start", "profile_start"),
+    _ScenarioOption("--profile-filter", "profile_filter", lambda given, option: given == "on"),
     _ScenarioOption("--seed", "seed"),
     _ScenarioOption("--irregularity-scale", "irregularity_scale"),
     _ScenarioOption("--rail-dip", "rail_dips", _dips("cosine")),
@@ -427,7 +434,9 @@ SCENARIO_OPTIONS = (
     _ScenarioOption("--rotor-speed", "rotor_speed"), _ScenarioOption("--tread", "tread"),
     _ScenarioOption("--carbody", "carbody"), _ScenarioOption("--carbody-modes", "carbody_modes"),
     _ScenarioOption("--discard", "discard"), _ScenarioOption("--sleepers", "n_sleepers"),
-    _ScenarioOption("--modes", "n_modes"), _ScenarioOption("--beta", "newmark_beta"),
+    _ScenarioOption("--modes", "n_modes"),
+    _ScenarioOption("--recycle-track", "recycle_track", lambda given, option: given == "on"),
+    _ScenarioOption("--beta", "newmark_beta"),
     _ScenarioOption("--gamma", "newmark_gamma"),
 )
 

@@ -186,3 +186,30 @@ def test_the_study_list_is_the_package_itself():
     assert "report" not in names and "suspension_tradeoffs" not in names
     for name in names:
         assert importlib.util.find_spec(f"studies.{name}") is not None
+
+
+def _recipe_blocks() -> list[str]:
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    recipes = text.split("## Recipes", 1)[1].split("\n## ", 1)[0]
+    return [b.split("```", 1)[0] for b in recipes.split("```python\n")[1:]]
+
+
+def test_recipes():
+    """docs/architecture.md's recipes, followed: its Python blocks run as written (add a metric,
+    add an engine), and every Scenario field has what the Scenario recipe lists."""
+    import dataclasses
+    from mbs.cli import SCENARIO_OPTIONS, _parser
+    from mbs.physics.scenario import IGNORED_INPUTS, Scenario
+    blocks = _recipe_blocks()
+    assert len(blocks) == 2
+    for block in blocks:
+        exec(compile(block, "docs/architecture.md", "exec"), {})
+    names = [f.name for f in dataclasses.fields(Scenario)]
+    options = {o.field: o.option for o in SCENARIO_OPTIONS}
+    parser_options = {s for a in _parser()._subparsers._group_actions[0].choices["simulate"]._actions
+                      for s in a.option_strings}
+    assert {r.field for r in IGNORED_INPUTS} <= set(names)
+    assert set(Scenario().inputs()) >= set(names)
+    without = [n for n in names if n != "params" and n not in options]
+    assert not without, f"Scenario fields without a command-line option: {without}"
+    assert all(o in parser_options for o in options.values())
