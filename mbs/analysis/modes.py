@@ -103,7 +103,8 @@ def _system(params: Parameters | None, motor: str, tread: str, carbody_modes: in
     veh = build_vehicle(p, motor, carbody_modes, motor_rotor)
     K = veh.K.copy()
     if veh.has_wheels:
-        kH = contact.linearised_stiffness(p.static_wheel_load, contact.contact_constant(p.R, tread))
+        kH = contact.linearised_stiffness(p.wheel_load(motor_rotor == "separate"),
+                                          contact.contact_constant(p.R, tread))
         K += kH * veh.wheel.T @ veh.wheel
     if not well_supported(K):
         raise ParameterError(f"{describe_design(p)}: the static stiffness is singular (a zero stiffness "

@@ -112,7 +112,7 @@ class Result:
     @property
     def params(self) -> Parameters:
         """The parameters of the run (from ``inputs``)."""
-        return Parameters(**self.inputs["params"])
+        return Parameters.from_record(self.inputs["params"], self.inputs.get("params_placeholders", ()))
 
     @property
     def fs(self) -> float:
@@ -345,10 +345,11 @@ def air_gap_warnings(x: np.ndarray, coords: tuple, p: Parameters) -> list[str]:
     full coordinates, from the equilibrium) reaches the air gap g0 a user gave: the rotor would
     touch the stator, which the model does not represent. The default g0 is a placeholder
     (docs/indices.md): with the paper's soft bearing Kmb the default run moves the stator by
-    more than it, so only a g0 that was set is checked."""
+    more than it, so only a g0 that was set (``Parameters.given``, whatever its value) is
+    checked."""
     out = []
     g0 = p.g0
-    if g0 == Parameters().g0 or has_rotor(coords):    # a separate rotor: rotor_gap_warnings
+    if not p.given("g0") or has_rotor(coords):    # a separate rotor: rotor_gap_warnings
         return out
     for i in range(1, 5):
         zm, zw = f"zm{i}", f"zw{i}"

@@ -157,7 +157,7 @@ SECTIONS = (
 def _conditions(m: dict, inputs: dict, params: Parameters) -> dict:
     vehicle = inputs["motor"] != "isolated"     # car body and frames at rest: no rows
     rotor = m.get("motor1_eccentricity_ratio_max") is not None or m.get("rotor1_z_acc_rms") is not None
-    placeholder = params.g0 == Parameters().g0  # a gap the user set: the ratio means something
+    placeholder = not params.given("g0")    # a gap the user set, whatever its value: the ratio means something
     return {"always": True, "vehicle": vehicle, "wheels": vehicle and m.get("wheel1_force_std") is not None,
             "rotor": rotor, "no_rotor": not rotor, "g0_given": not rotor and not placeholder,
             "g0_placeholder": not rotor and placeholder}

@@ -7,7 +7,7 @@ zeta_c, used only with ``Scenario(carbody="flexible")``) as documented at its fi
     p = Parameters().replace(Km1=2e6, Cm2=500)
     p = Parameters.from_overrides({"Km1": "2e6"})
 
-All values are SI. Validation refuses non-finite values, non-positive masses, inertias and
+All values are SI; ``Mw_includes_rotor`` is a flag (true/false) saying what Mw holds. Validation refuses non-finite values, non-positive masses, inertias and
 lengths, negative stiffness and damping, and unknown symbols, naming the symbol.
 """
 from __future__ import annotations
@@ -35,6 +35,7 @@ _KINDS = {
     "rigidity": (0.0, False),
     "ratio": (0.0, True),
     "flux density": (0.0, True),
+    "flag": None,           # a yes/no field (bool): True/False, or 1/0 from --set
 }
 
 
@@ -57,6 +58,21 @@ FULL_VEHICLE_FACTOR = {PER_RAIL: 0.5, PER_WHEEL: 0.5}
 
 
 UNSTATED = "-"
+BOOKKEEPING = "bookkeeping"        # says what another value holds (not converted)
+
+
+class Placeholder(float):
+    """A default that stands in for a value no source gives (g0: the paper gives no air gap).
+    It computes as the float it is, and says it was not given (``Parameters.given``): a value
+    set by any means (``Parameters(g0=..)``, ``replace``, a parameter file, ``--set``) is a plain
+    float and counts as given, whatever it equals."""
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return float.__repr__(self)
+
+    def __reduce__(self):
+        return (Placeholder, (float(self),))
 
 
 def _p(value: float, unit: str, kind: str, doc: str, convention: str = UNSTATED,
@@ -89,10 +105,19 @@ class Parameters:
     Jt: float = _p(1355.0, "kg m^2", "inertia", "bogie frame pitch inertia (half a frame)",
                convention=PER_RAIL, source=TABLE_1,
                plausible=(1e2, 1e4))
-    Mw: float = _p(700.0, "kg", "mass", "wheel mass: half a wheelset plus the motor rotor "
-                   "(with motor_rotor='separate' the wheelset keeps Mw - Mr)",
+    Mw: float = _p(700.0, "kg", "mass", "wheel mass: half a wheelset, plus the motor rotor where "
+                   "Mw_includes_rotor (Table 1: the wheelset and motor rotor total mass)",
                convention=PER_WHEEL, source=TABLE_1,
                plausible=(2e2, 3e3))
+    # Table 1 gives Mw as "the wheel-set and motor rotor total mass"; vehicle data that give the
+    # wheelset alone (the presets' sources) say so with Mw_includes_rotor = false. The separate
+    # rotor (motor_rotor="separate") takes Mr off the wheelset only where Mw holds it
+    # (wheelset_mass); the lumped rotor of a Mw without it is not modelled (docs/motor-rotor.md).
+    Mw_includes_rotor: bool = _p(True, "-", "flag",
+                                 "whether Mw includes the motor rotor (true: the wheelset "
+                                 "carries Mr in the lumped model, the separate rotor takes it off)",
+                                 convention=BOOKKEEPING,
+                                 source=TABLE_1 + " (Mw: wheel-set and motor rotor total mass)")
     Mm: float = _p(220.0, "kg", "mass", "motor stator + shell mass",
                convention=PER_MOTOR, source=TABLE_1,
                plausible=(3e1, 2e3))
@@ -133,11 +158,12 @@ class Parameters:
     e: float = _p(1.5e-4, "m", "eccentricity", "rotor eccentricity",
                convention=PER_MOTOR, source="Section 3 of the reference paper",
                plausible=(0.0, 2e-3))
-    g0: float = _p(2.0e-3, "m", "length",
+    g0: float = _p(Placeholder(2.0e-3), "m", "length",
                    "nominal stator-rotor air gap of a traction motor (scales "
                    "motor{i}_air_gap_ratio_max, and with motor_rotor='separate' the magnetic pull "
                    "k_ump and the dynamic air gap; 2 mm, the middle of the 1.5-2.5 mm typical of "
-                   "traction induction motors; the paper gives no value, docs/indices.md)",
+                   "traction induction motors; the paper gives no value: the default is a "
+                   "placeholder, any value set counts as given, docs/indices.md)",
                convention=PER_MOTOR, source="assumed, typical of traction induction motors "
                                             "(docs/indices.md, docs/motor-rotor.md)",
                plausible=(5e-4, 5e-3))
@@ -315,8 +341,41 @@ class Parameters:
 
     @property
     def static_wheel_load(self) -> float:
-        """P0 (N): the weight carried by one wheel, the same for all four by symmetry."""
+        """P0 (N) of the paper's model (lumped rotor): the weight carried by one wheel, the same
+        for all four by symmetry. ``wheel_load`` gives it for either rotor model."""
         return GRAVITY * (self.Mc / 4 + self.Mt / 2 + self.Mw + self.Mm)
+
+    # --- mass bookkeeping of the rotor (Mw_includes_rotor) --------------------------------
+    def wheelset_mass(self, separate_rotor: bool) -> float:
+        """Mass (kg) of one wheel's body in the model: Mw, less Mr when a separate rotor takes
+        the rotor off a Mw that includes it (Table 1); a Mw of the wheelset alone keeps it."""
+        return self.Mw - self.Mr if separate_rotor and self.Mw_includes_rotor else self.Mw
+
+    def rotor_mass(self, separate_rotor: bool) -> float:
+        """Mass (kg) of one motor rotor the model carries: Mr with a separate rotor; with the
+        lumped rotor, Mr inside Mw where Mw includes it, else none (0: not modelled)."""
+        return self.Mr if separate_rotor or self.Mw_includes_rotor else 0.0
+
+    def wheel_load(self, separate_rotor: bool = False) -> float:
+        """P0 (N): the weight one wheel carries, the same for all four by symmetry, of the
+        bodies the model has (the rotor's weight reaches the wheel through its motor's hangers
+        and the frame, or, lumped, directly)."""
+        extra = self.Mr if separate_rotor and not self.Mw_includes_rotor else 0.0
+        return self.static_wheel_load + GRAVITY * extra
+
+    def given(self, symbol: str) -> bool:
+        """Whether a value was given for ``symbol`` (False for a placeholder default, g0)."""
+        return not isinstance(getattr(self, symbol), Placeholder)
+
+    def placeholders(self) -> list[str]:
+        """The symbols holding a placeholder default (not given)."""
+        return [f.name for f in dataclasses.fields(self) if not self.given(f.name)]
+
+    @classmethod
+    def from_record(cls, values: Mapping, placeholders=()) -> "Parameters":
+        """Parameters from a run record's ``inputs.params`` (``as_dict``), the symbols in
+        ``placeholders`` (its ``params_placeholders``) kept as placeholders."""
+        return cls(**{k: Placeholder(v) if k in placeholders else v for k, v in values.items()})
 
     def replace(self, **overrides) -> "Parameters":
         """A copy with some symbols changed (validated)."""
@@ -324,12 +383,12 @@ class Parameters:
         if unknown:
             raise ParameterError(
                 f"unknown parameter symbol(s) {unknown}; known symbols: {', '.join(self.symbols())}")
-        values = {k: _to_float(k, v) for k, v in overrides.items()}
+        meta = type(self).__dataclass_fields__
+        values = {k: _coerce(k, v, meta[k].metadata) for k, v in overrides.items()}
         if _CROSS_CHECKED.isdisjoint(values):
             # only per-field bounds can fail (this copy is valid): check the changed fields and
             # copy, instead of validating every field again (a design search replaces four
             # suspension values per evaluation)
-            meta = type(self).__dataclass_fields__
             for k, v in values.items():
                 _check(k, v, meta[k].metadata)
             new = copy.copy(self)
@@ -370,7 +429,7 @@ class Parameters:
         return cls.__dataclass_fields__[symbol].metadata.get("convention", UNSTATED)
 
     def as_dict(self) -> dict[str, float]:
-        # all fields are floats: a shallow dict, not dataclasses.asdict's recursive deep copy
+        # floats and flags: a shallow dict, not dataclasses.asdict's recursive deep copy
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
@@ -386,7 +445,32 @@ def _to_float(name: str, value) -> float:
         raise ParameterError(f"parameter {name} must be a number, got {value!r}") from None
 
 
+_FLAG_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False}
+
+
+def _to_flag(name: str, value) -> bool:
+    """A yes/no field from a bool, 0/1 or the words true/false (--set Mw_includes_rotor=false)."""
+    if isinstance(value, (bool, int, float)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in _FLAG_WORDS:
+        return _FLAG_WORDS[value.strip().lower()]
+    raise ParameterError(f"parameter {name} must be true or false (or 1/0), got {value!r}")
+
+
+def _coerce(name: str, value, meta):
+    """The value a field holds: a bool for a flag, else a float."""
+    return _to_flag(name, value) if meta["kind"] == "flag" else _to_float(name, value)
+
+
+def is_flag(symbol: str) -> bool:
+    return Parameters.__dataclass_fields__[symbol].metadata["kind"] == "flag"
+
+
 def _check(name: str, value, meta) -> None:
+    if meta["kind"] == "flag":
+        if not isinstance(value, bool):
+            raise ParameterError(f"parameter {name} must be true or false, got {value!r}")
+        return
     value = _to_float(name, value)
     if not math.isfinite(value):
         raise ParameterError(f"parameter {name} must be finite, got {value}")

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..util.errors import ParameterError
-from .parameters import FULL_VEHICLE_FACTOR, Parameters, _check, _to_float
+from .parameters import FULL_VEHICLE_FACTOR, Parameters, _check, _coerce, is_flag
 
 PRESETS_DIR = Path(__file__).parent / "presets"
 DEFAULT_PRESET = "paper-2020"
@@ -96,10 +96,13 @@ def _raw(path: Path) -> dict:
     if not isinstance(data, dict):
         raise ParameterError(f"--params: {str(path)!r} must hold a table of parameter symbols")
     # a run's own JSON record: the whole file, or its "inputs" block
-    if isinstance(data.get("inputs"), dict) and isinstance(data["inputs"].get("params"), dict):
-        return {"params": data["inputs"]["params"], "meta": {"from": "inputs.params of a run record"}}
-    if isinstance(data.get("params"), dict) and "speed_kmh" in data:
-        return {"params": data["params"], "meta": {"from": "inputs.params of a run record"}}
+    # (the placeholder defaults it lists, params_placeholders, are not read: they stay placeholders)
+    inputs = data["inputs"] if isinstance(data.get("inputs"), dict) else data
+    if isinstance(inputs.get("params"), dict) and (inputs is not data or "speed_kmh" in data):
+        skip = inputs.get("params_placeholders") or ()
+        skip = skip if isinstance(skip, list) else ()
+        return {"params": {k: v for k, v in inputs["params"].items() if k not in skip},
+                "meta": {"from": "inputs.params of a run record"}}
     if set(data) == {"params"} and isinstance(data["params"], dict):
         return {"params": data["params"], "meta": {}}
     params = {k: v for k, v in data.items() if k not in ("convention", "meta")}
@@ -144,6 +147,11 @@ def read_file(path) -> ParamFile:
             raise ParameterError(f"{name}: {key} has no unit while the file declares units for "
                                  f"{', '.join(with_unit[:3])}...; write {key} = {{ value = {item!r}, "
                                  f"unit = \"{unit}\" }}")
+        if is_flag(key):
+            if not isinstance(item, bool):
+                raise ParameterError(f"{name}: {key} must be true or false, got {item!r}")
+            values[key] = item
+            continue
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise ParameterError(f"{name}: {key} must be a number in {unit}, got {item!r}")
         try:
@@ -236,12 +244,13 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
                 raise ParameterError(f"--set: unknown parameter symbol {k!r}"
                                      + (f" (did you mean {', '.join(close)}?)" if close else "")
                                      + "; `mbs params` lists the symbols")
-            ov[k] = _to_float(k, v)
-            _check(k, ov[k], Parameters.__dataclass_fields__[k].metadata)
+            meta = Parameters.__dataclass_fields__[k].metadata
+            ov[k] = _coerce(k, v, meta)
+            _check(k, ov[k], meta)
         warns += _layer_warnings(current, ov, "--set")
         current.update(ov)
         sources.update({k: "--set" for k in ov})
-        notes.append("--set: " + ", ".join(f"{k}={v:g}" for k, v in ov.items()))
+        notes.append("--set: " + ", ".join(f"{k}={_show(v)}" for k, v in ov.items()))
     try:
         params = Parameters(**current)
     except ParameterError as exc:
@@ -253,8 +262,12 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
     return Loaded(params, notes, warns, sources)
 
 
-def _toml_value(v: float) -> str:
-    return repr(float(v))
+def _toml_value(v) -> str:
+    return ("true" if v else "false") if isinstance(v, bool) else repr(float(v))
+
+
+def _show(v) -> str:
+    return ("true" if v else "false") if isinstance(v, bool) else f"{v:g}"
 
 
 def export_toml(path, params: Parameters | None = None, title: str = "",
@@ -273,12 +286,27 @@ def export_toml(path, params: Parameters | None = None, title: str = "",
     lines += ['convention = "per-rail"', ""]
     for row in Parameters.info():
         k = row["symbol"]
+        if not params.given(k):     # a placeholder stays one when the file is read back
+            lines.append(f'# {k} = {{ value = {_toml_value(values[k])}, unit = "{row["unit"]}" }}'
+                         f'  # placeholder default, not given: uncomment to give it')
+            continue
         lines.append(f'{k} = {{ value = {_toml_value(values[k])}, unit = "{row["unit"]}" }}'
                      f'  # {row["meaning"]}; {row["convention"]}; {sources[k] or "-"}')
     lines += ["", "[meta]", f'source = {json.dumps(title or "mbs params --export")}', ""]
     from ..util.fileio import atomic_write
     with atomic_write(path, "w") as fh:
         fh.write("\n".join(lines))
+
+
+def mass_rows(p: Parameters) -> list[str]:
+    """The wheel and rotor masses the model uses, per rotor model (Parameters.wheelset_mass)."""
+    lumped_rotor = ("in Mw" if p.Mw_includes_rotor else "not modelled (Mw is the wheelset alone)")
+    return ["masses the model uses, per wheel / motor:",
+            f"  lumped rotor (the paper's):  wheelset {p.wheelset_mass(False):g} kg, rotor "
+            f"{p.rotor_mass(False):g} kg {lumped_rotor}",
+            f"  --motor-rotor separate:      wheelset {p.wheelset_mass(True):g} kg "
+            f"(Mw{' - Mr' if p.Mw_includes_rotor else ', kept'}), rotor {p.rotor_mass(True):g} kg "
+            "on its bearings in the motor"]
 
 
 def table(params: Parameters | None = None, sources: dict | None = None) -> str:
@@ -289,8 +317,11 @@ def table(params: Parameters | None = None, sources: dict | None = None) -> str:
     rows = Parameters.info()
     out = [f"{'symbol':<7}{'value':>12}  {'unit':<8}{'convention':<15}meaning [source]"]
     for r in rows:
-        out.append(f"{r['symbol']:<7}{values[r['symbol']]:>12.6g}  {r['unit']:<8}{r['convention']:<15}"
+        v = values[r['symbol']]
+        shown = _show(v) if isinstance(v, bool) else f"{v:.6g}"
+        out.append(f"{r['symbol']:<7}{shown:>12}  {r['unit']:<8}{r['convention']:<15}"
                    f"{r['meaning']} [{sources[r['symbol']] or '-'}]")
+    out += mass_rows(params or Parameters())
     out.append("per rail: half a whole body (full-vehicle files are halved); per wheel: half a "
                "wheelset; per side: one axle box / bogie side; per motor: one modelled motor; "
                "per rail seat: one rail, half a sleeper")

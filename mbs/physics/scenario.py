@@ -332,6 +332,8 @@ class Scenario:
         """Every value actually used, for the JSON record."""
         d = {f.name: getattr(self, f.name) for f in fields(self)}   # shallow: asdict deep-copies
         d["params"] = self.params.as_dict()
+        # the placeholder defaults no source gave (g0): a record read back keeps them placeholders
+        d["params_placeholders"] = self.params.placeholders()
         d.update(irregularity=self.spectrum, rotor_speed=self.omega, n_modes=self.modes,
                  wavelengths=list(self.wavelengths), steps=self.steps,
                  rail_dips=[list(d) for d in self.rail_dips],
@@ -446,7 +448,7 @@ def build(scenario: Scenario) -> CoupledModel:
     sc, p = scenario, scenario.params
     vehicle = build_vehicle(p, sc.motor, sc.bending_modes, sc.motor_rotor)
     G = contact.contact_constant(p.R, sc.tread)
-    P0 = p.static_wheel_load
+    P0 = p.wheel_load(sc.motor_rotor == "separate")
     n = sc.steps
     t = np.arange(n + 1) * sc.dt
     s_front = sc.speed * t                      # leading wheel's track position, m

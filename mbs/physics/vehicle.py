@@ -37,7 +37,8 @@ gearbox pinion) by the coupling Kcp/Ccp, and is pulled towards the stator by the
 magnetic pull, a negative stiffness k_ump = pi Rr Lr B0^2 / (2 mu0 g0) split over two points at
 the Gauss abscissae +-Lr/(2 sqrt 3): exact for a pull uniform along the core, bounce -k_ump and
 relative pitch -k_ump Lr^2/12. The paper's bearing Kmb is then left out (the bearings replace
-it) and the wheelset keeps Mw - Mr (the paper's Mw holds the rotor).
+it) and the wheelset keeps Mw - Mr where Mw holds the rotor (the paper's Table 1,
+``Mw_includes_rotor``), Mw where it is the wheelset alone (``Parameters.wheelset_mass``).
 """
 from __future__ import annotations
 
@@ -159,13 +160,14 @@ def ump_stiffness(p: Parameters) -> float:
 
 
 def check_rotor(p: Parameters) -> None:
-    """Refuse a separate rotor the model cannot hold: Mr >= Mw (the wheelset would keep no mass),
-    or a magnetic pull at or above the bearings' stiffness in bounce (k_ump >= 2 Kbr) or in
+    """Refuse a separate rotor the model cannot hold: Mr >= Mw where Mw includes the rotor (the
+    wheelset would keep no mass), or a magnetic pull at or above the bearings' stiffness in bounce (k_ump >= 2 Kbr) or in
     relative pitch (k_ump Lr^2/12 >= 2 Kbr Lbr^2): the rotor would be pulled onto the stator."""
-    if p.Mr >= p.Mw:
+    if p.Mw_includes_rotor and p.Mr >= p.Mw:
         raise ParameterError(
             f"Mr = {p.Mr:g} kg (rotor mass) must be smaller than Mw = {p.Mw:g} kg: with a separate "
-            "rotor the wheelset keeps Mw - Mr (the paper's Mw holds the rotor)")
+            "rotor the wheelset keeps Mw - Mr (Mw_includes_rotor = true: the paper's Mw holds the "
+            "rotor; set it false if Mw is the wheelset alone)")
     k = ump_stiffness(p)
     kb = 2 * p.Kbr
     if k >= kb:
@@ -245,9 +247,10 @@ def carbody_point_weights(p: Parameters, x: float, coords=COORDS) -> np.ndarray:
 
 def bodies(p: Parameters, coords: tuple = COORDS) -> list[Body]:
     """The rigid bodies over the full coordinates ``coords``: with separate rotors (rotor
-    coordinates in ``coords``) the four rotors too, and the wheelsets keep Mw - Mr."""
+    coordinates in ``coords``) the four rotors too, and the wheelsets keep
+    ``p.wheelset_mass(True)`` (Mw - Mr where Mw includes the rotor)."""
     rotor = has_rotor(coords)
-    mw = p.Mw - p.Mr if rotor else p.Mw
+    mw = p.wheelset_mass(rotor)
     out = [Body("carbody", p.Mc, p.Jc, IDX["zc"], IDX["bc"], "carbody", 0)]
     out += [Body(f"frame{j}", p.Mt, p.Jt, IDX[f"zt{j}"], IDX[f"bt{j}"], "frame", j) for j in (1, 2)]
     out += [Body(f"wheelset{i}", mw, None, IDX[f"zw{i}"], None, "wheelset", i) for i in range(1, 5)]

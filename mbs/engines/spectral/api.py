@@ -80,7 +80,7 @@ def solve(sc: Scenario) -> SpectralResult:
         inputs=inputs, omega=nodes[0][order], weights=weights[0][order],
         spectra={k: v[0][order] for k, v in spectra.items()},
         lines={k: complex(v[0]) for k, v in lines.items()},
-        static_wheel_load=sc.params.static_wheel_load if has_wheels else None,
+        static_wheel_load=sc.params.wheel_load(sc.motor_rotor == "separate") if has_wheels else None,
         wall_time_s=time.perf_counter() - start,
         receptance_tail=None if rec is None else rec.tail,
         record_length=sc.duration - sc.discard,
@@ -257,7 +257,7 @@ def evaluate_batch(sc: Scenario, designs, symbols: tuple | None = None, keys=Non
                                  f"{', '.join(list(known) + list(dels) + sag_keys)}")
         outputs = {known[k] for k in keys if k in known} | {dels[k] for k in keys if k in dels}
     want = lambda key: keys is None or key in keys
-    P0 = sc.params.static_wheel_load
+    P0 = sc.params.wheel_load(sc.motor_rotor == "separate")
 
     def chunk_metrics(v):
         nodes, weights, spectra, lines, _, (w_poly, poly) = solve_batch(sc, v, symbols, lin, outputs, quadrature)

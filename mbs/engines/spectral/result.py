@@ -135,7 +135,7 @@ class SpectralResult:
         lines = [summary.header("spectral", i, self.wall_time_s, time_step=False,
                                 note="; expected values of the linearised model, no maxima"),
                  *([i["profile_summary"]] if i.get("profile_summary") else [])]
-        lines += summary.table(self.metrics(), i, Parameters(**i["params"]))
+        lines += summary.table(self.metrics(), i, Parameters.from_record(i["params"], i.get("params_placeholders", ())))
         if i["motor"] != "isolated":
             lines.append(f"  (Sperling: expected index of a {self.record_length:g} s record, "
                          "docs/indices.md)")

@@ -276,7 +276,7 @@ class LinearSystem:
         self.M = lin.M
         W = lin.wheel
         G = contact.contact_constant(p.R, sc.tread)
-        self.kH = kH = contact.linearised_stiffness(p.static_wheel_load, G) if lin.has_wheels else 0.0
+        self.kH = kH = contact.linearised_stiffness(p.wheel_load(sc.motor_rotor == "separate"), G) if lin.has_wheels else 0.0
         self.Kp = K + kH * (W.T @ W)[None]
         _check_designs(self.Kp, values, symbols, p)
         with np.errstate(all="ignore"):
