@@ -39,6 +39,97 @@ ROTOR_KEYS = ("rotor1_z_acc_rms", "rotor1_pitch_acc_rms", "motor1_eccentricity_o
               "motor1_eccentricity_inner_rms", "motor1_bearing_outer_force_std",
               "motor1_coupling_force_std", "motor1_ump_force_std")
 CLASSES = ("german-low", "german-high")
+# the results attribution and sensitivity report (spectral expected RMS at 250 km/h)
+HEADLINE = {"motor1_z_acc_rms": "motor 1 vertical acc [m/s²]",
+            "frame1_z_acc_rms": "frame 1 vertical acc [m/s²]",
+            "carbody_z_acc_rms": "car body vertical acc [m/s²]",
+            "wheel1_force_std": "wheel 1 force std [N]"}
+# the separate rotor's defaults before they were sourced (Mr 48 % of the motor, the coupling 1.8 Kpz)
+OLD_ROTOR_DEFAULTS = {"Mr": 200.0, "Jr": 4.0, "Cbr": 2.0e3, "Kcp": 5.0e5}
+RIGID_BEARING = 1e10        # N/m: the rotor as part of its stator (bearing mode ~1.5 kHz)
+# (symbol, low, high): the plausible range of each rotor default the results depend on
+SENSITIVITY = (("Mr", 94.0, 147.0), ("Kcp", 1e4, 5e5), ("Kbr", 5e7, 1e9), ("B0", 0.7, 1.0))
+
+
+def attribution_steps(p: Parameters) -> list:
+    """(label, motor_rotor, parameters) from the paper's lumped rotor to the separate rotor, one
+    step switched on at a time (cumulative): the rotor's mass leaving the wheelset (the rotor
+    rigid in its stator, the stator on the paper's Kmb to the wheelset, the same unbalance force
+    Mm e w^2), the coupling Kcp/Ccp instead of Kmb, the unbalance Mr e w^2 on the rotor, the
+    bearings Kbr/Cbr and the pull B0."""
+    moved = p.replace(Kcp=p.Kmb, Ccp=0.0, Kbr=RIGID_BEARING, Cbr=0.0, B0=0.0, e=p.e * p.Mm / p.Mr)
+    coupled = moved.replace(Kcp=p.Kcp, Ccp=p.Ccp)
+    unbalanced = coupled.replace(e=p.e)
+    return [("lumped rotor (the paper's model)", "lumped", p),
+            ("+ the rotor's mass off the wheelset (rigid in its stator, stator on Kmb)", "separate", moved),
+            (f"+ the coupling Kcp = {p.Kcp:.3g} N/m instead of Kmb", "separate", coupled),
+            ("+ the unbalance on the rotor, Mr e w² (not Mm e w²)", "separate", unbalanced),
+            (f"+ the bearings Kbr = {p.Kbr:.3g} N/m and the pull B0 = {p.B0:g} T "
+             "(the separate rotor)", "separate", p)]
+
+
+def frame_pitch_mode(p: Parameters, motor_rotor: str) -> tuple:
+    """(frequency Hz, damping ratio) of the lowest frame pitch mode (the vehicle's eigen analysis)."""
+    modes = [m for m in modal_table(p, motor_rotor=motor_rotor)["modes"]
+             if m["label"].startswith("frames pitch")]
+    m = min(modes, key=lambda m: m["frequency_hz"])
+    return m["frequency_hz"], m["damping_ratio"]
+
+
+def headline(p: Parameters, motor_rotor: str, speed: float = 250.0) -> dict:
+    m = simulate(Scenario(speed_kmh=speed, motor_rotor=motor_rotor, params=p), "spectral").metrics()
+    out = {k: m[k] for k in HEADLINE}
+    out["frame_pitch_hz"], out["frame_pitch_zeta"] = frame_pitch_mode(p, motor_rotor)
+    return out
+
+
+def attribution(p: Parameters | None = None, speed: float = 250.0) -> list:
+    """Each attribution step's headline results (spectral expected RMS, frame pitch mode)."""
+    p = p or Parameters()
+    return [{"step": label, "motor_rotor": rotor, **headline(q, rotor, speed)}
+            for label, rotor, q in attribution_steps(p)]
+
+
+def sensitivity(p: Parameters | None = None, speed: float = 250.0) -> dict:
+    """The separate rotor's headline results at the low and high end of each rotor default's
+    plausible range (SENSITIVITY; Jr follows Mr at the same radius of gyration), the others at
+    their defaults."""
+    p = p or Parameters()
+    out = {"default": headline(p, "separate", speed)}
+    for sym, lo, hi in SENSITIVITY:
+        rows = {}
+        for v in (lo, hi):
+            q = p.replace(**{sym: v}, **({"Jr": p.Jr * v / p.Mr} if sym == "Mr" else {}))
+            rows[f"{v:g}"] = headline(q, "separate", speed)
+        out[sym] = rows
+    return out
+
+
+def _pct(a, b) -> str:
+    return f"{100 * (a / b - 1):+.0f} %"
+
+
+def tables_markdown(att: list, sens: dict) -> str:
+    """The attribution and sensitivity tables of docs/motor-rotor.md."""
+    keys = list(HEADLINE)
+    lines = ["| step | " + " | ".join(HEADLINE[k] for k in keys) + " | frame pitch mode |",
+             "|---" * (len(keys) + 2) + "|"]
+    base = att[0]
+    for row in att:
+        cells = [f"{row[k]:.4g} ({_pct(row[k], base[k])})" if row is not base else f"{row[k]:.4g}"
+                 for k in keys]
+        lines.append(f"| {row['step']} | " + " | ".join(cells)
+                     + f" | {row['frame_pitch_hz']:.2f} Hz, ζ {row['frame_pitch_zeta']:.2f} |")
+    lines += ["", "| symbol = value | " + " | ".join(HEADLINE[k] for k in keys)
+              + " | frame pitch mode |", "|---" * (len(keys) + 2) + "|"]
+    d = sens["default"]
+    lines.append("| defaults | " + " | ".join(f"{d[k]:.4g}" for k in keys)
+                 + f" | {d['frame_pitch_hz']:.2f} Hz, ζ {d['frame_pitch_zeta']:.2f} |")
+    for sym, _, _ in SENSITIVITY:
+        for v, row in sens[sym].items():
+            lines.append(f"| {sym} = {v} | " + " | ".join(_pct(row[k], d[k]) for k in keys)
+                         + f" | {row['frame_pitch_hz']:.2f} Hz, ζ {row['frame_pitch_zeta']:.2f} |")
+    return "\n".join(lines) + "\n"
 
 
 def responses(speed: float) -> dict:
