@@ -246,6 +246,12 @@ METRICS: list[Metric] = [
     _metric("motor{i}_ump_force_rms", "N", "force", "rotor", _RMS, TIME_ONLY),
     _metric("motor{i}_ump_force_max", "N", "force", "rotor", _MAX, TIME_ONLY),
     _metric("motor{i}_ump_force_std", "N", "force", "rotor", _STD, SPECTRAL_ONLY),
+    _metric("rotor_steady_state_from", "s", "time", "rotor",
+            "start of the window of the rotors' maxima, DELs, P_eq and rub/stability checks: "
+            "max(discard, the start-up transient's 1 % settling time), rotor_health", TIME_ONLY),
+    _metric("rotor_critical_eccentricity_ratio", "-", "air-gap ratio", "rotor",
+            "e/g0 where the nonlinear pull's tangent stiffness reaches 2 Kbr, rotor_health",
+            TIME_ONLY),
 ]
 
 _REGISTERED: list[Metric] = []

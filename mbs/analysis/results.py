@@ -26,6 +26,7 @@ from ..physics.discretisation import discretisation_warnings
 from ..physics.parameters import plausibility_warnings
 from ..util.errors import ParameterError
 from ..physics.parameters import Parameters
+from ..physics.scenario import MIN_STATISTICS_SAMPLES
 from ..physics.vehicle import CARBODY_POINTS, COORDS, hanger_frame_points, has_rotor
 
 def signal_unit(name: str) -> str:
@@ -145,6 +146,13 @@ class Result:
         """Boolean mask of the samples used for statistics (t >= discard)."""
         return self.t >= self.discard - 1e-12
 
+    @property
+    def rotor_window(self) -> np.ndarray:
+        """Boolean mask of the samples of a separate rotor's maxima, DELs, P_eq and rub and
+        stability checks: in steady state (rotor_health.steady_state_from), or the statistics
+        window when the run is too short to leave the rotor's start-up transient behind."""
+        return _rotor_window(self.t, self.params, self.discard)[0]
+
     # --- statistics ----------------------------------------------------------------------
     def rms(self, name: str) -> float:
         s = self.signal(name)[self.window]
@@ -184,8 +192,9 @@ class Result:
                                             safety.unloading_ratio_max(self.P[w, i - 1], self.static_wheel_load))
         cons = self._connector_forces()
         if self.separate_rotor:     # the stator-rotor gap is the eccentricity at the bearing planes
-            gaps = [np.maximum(np.abs(self.signal(f"motor{i}_eccentricity_outer")[w]),
-                               np.abs(self.signal(f"motor{i}_eccentricity_inner")[w]))
+            wr, start = _rotor_window(self.t, self.params, self.discard)
+            gaps = [np.maximum(np.abs(self.signal(f"motor{i}_eccentricity_outer")[wr]),
+                               np.abs(self.signal(f"motor{i}_eccentricity_inner")[wr]))
                     for i in range(1, 5)]
         else:
             gaps = [self.signal(f"motor{i}_clearance")[w] for i in range(1, 5)]
@@ -193,12 +202,23 @@ class Result:
                                             {name: self.signal(name)[w] for name in cons}))
         if self.separate_rotor:
             ecc, forces = self._rotor()
-            record = float(self.t[w][-1] - self.t[w][0]) if w.sum() > 1 else 0.0
-            m.update(rotor_health.rotor_metrics(
-                self.params, {n: self.signal(n)[w] for n in ecc},
-                {n: self.signal(n)[w] for n in forces},
-                {f"rotor{i}_z_acc": self.signal(f"rotor{i}_z_acc")[w] for i in range(1, 5)},
-                record))
+
+            def rotor_metrics(mask):
+                record = float(self.t[mask][-1] - self.t[mask][0]) if mask.sum() > 1 else 0.0
+                return rotor_health.rotor_metrics(
+                    self.params, {n: self.signal(n)[mask] for n in ecc},
+                    {n: self.signal(n)[mask] for n in forces},
+                    {f"rotor{i}_z_acc": self.signal(f"rotor{i}_z_acc")[mask] for i in range(1, 5)},
+                    record)
+            # RMS over the statistics window; maxima, DELs and P_eq in the rotor's steady state
+            steady = rotor_metrics(wr)
+            full = rotor_metrics(w) if start > self.discard else steady
+            m.update({k: (full if k.endswith("_rms") else steady)[k] for k in steady})
+            m["rotor_steady_state_from"] = start
+            m["rotor_critical_eccentricity_ratio"] = rotor_health.critical_eccentricity_ratio(self.params)
+        else:
+            m["rotor_steady_state_from"] = None
+            m["rotor_critical_eccentricity_ratio"] = None
         m.update(self.design_metrics())
         m.update(outputs.extra_metrics(self, outputs.TIME))
         return m
@@ -336,7 +356,8 @@ def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
         coords=model.vehicle.coords,
         warnings=(discretisation_warnings(scenario, engine) + plausibility_warnings(scenario.params)
                   + air_gap_warnings(x, model.vehicle.coords, scenario.params)
-                  + rotor_gap_warnings(x, model.vehicle.coords, scenario.params)),
+                  + rotor_gap_warnings(x, model.vehicle.coords, scenario.params, model.t,
+                                       scenario.discard)),
     )
 
 
@@ -364,15 +385,50 @@ def air_gap_warnings(x: np.ndarray, coords: tuple, p: Parameters) -> list[str]:
     return out
 
 
-def rotor_gap_warnings(x: np.ndarray, coords: tuple, p: Parameters) -> list[str]:
-    """A line for each separate rotor whose eccentricity at a bearing plane reaches the air gap
-    g0 (the rotor would rub the stator: the linear magnetic pull and bearing no longer hold)."""
+def _rotor_window(t: np.ndarray, p: Parameters, discard: float) -> tuple:
+    """(mask, start s) of a separate rotor's steady-state window (rotor_health.steady_state_from);
+    the statistics window (t >= discard) when fewer than MIN_STATISTICS_SAMPLES remain."""
+    start = rotor_health.steady_state_from(p, discard)
+    mask = t >= start - 1e-12
+    if mask.sum() < MIN_STATISTICS_SAMPLES:
+        return t >= discard - 1e-12, float(discard)
+    return mask, float(start)
+
+
+def rotor_gap_warnings(x: np.ndarray, coords: tuple, p: Parameters, t: np.ndarray | None = None,
+                       discard: float = 0.0) -> list[str]:
+    """Lines for the separate rotors, in their steady state (``_rotor_window``; t, discard of the
+    run): an eccentricity at a bearing plane reaching the air gap g0 (the rotor would rub the
+    stator), or reaching the critical ratio of the nonlinear pull
+    (rotor_health.critical_eccentricity_ratio: the pull's tangent stiffness reaches the
+    bearings', the rotor would be pulled onto the stator); and a run too short to leave the
+    start-up transient behind."""
+    weights = rotor_health.eccentricity_weights(p, coords)
+    if not weights:
+        return []
     out = []
-    for name, w in rotor_health.eccentricity_weights(p, coords).items():
-        peak = float(np.max(np.abs(x @ w)))
+    if t is None:
+        mask, start = np.ones(len(x), dtype=bool), 0.0
+    else:
+        mask, start = _rotor_window(t, p, discard)
+        settle = rotor_health.settling_time(p)
+        if start < settle:
+            out.append(f"the run ({t[-1]:g} s) is too short to leave the rotors' start-up "
+                       f"transient behind (it decays to 1 % in {settle:.3g} s, "
+                       "ln(100) / min(Cbr/Mr, Cbr Lbr^2/Jr)): their maxima, DELs and the rub "
+                       f"check include it (from t = {start:g} s)")
+    eps_c = rotor_health.critical_eccentricity_ratio(p)
+    for name, w in weights.items():
+        peak = float(np.max(np.abs(x[mask] @ w)))
         if peak >= p.g0:
             out.append(f"{name}: the rotor's eccentricity reaches {peak * 1e3:.3g} mm, at or above "
                        f"the air gap g0 = {p.g0 * 1e3:g} mm: the rotor would rub the stator, which "
                        "the model (linear pull, linear bearings) does not represent")
+        elif peak >= eps_c * p.g0:
+            out.append(f"{name}: the rotor's eccentricity reaches {peak / p.g0:.3f} g0, at or above "
+                       f"the magnetic stability limit {eps_c:.3f} g0, where the nonlinear pull's "
+                       "stiffness k_ump (1 + 2 eps^2)(1 - eps^2)^-2.5 reaches the bearings' "
+                       f"2 Kbr = {2 * p.Kbr:.3g} N/m: the rotor would be pulled onto the stator, "
+                       "which the linear model does not represent")
     return out
 

@@ -16,10 +16,27 @@ the dynamic air gap, the bearing, coupling and magnetic-pull forces.
   share F_static = Mr g Kbr / (2 Kbr - k_ump) per bearing (``static_bearing_load``). Its L10 life
   is (C / P_eq)^p million revolutions for a bearing of dynamic load rating C;
   ``motor{i}_bearing_P_eq`` is the larger of the motor's two, the one its life is set by.
+
+Steady state: a run starts from the static equilibrium at rest, and the unbalance, switched on
+at t = 0, sets the rotor ringing on its bearings. The maxima, DELs, P_eq and the rub and
+stability checks of a separate rotor are therefore taken from ``steady_state_from`` =
+max(discard, ``settling_time``) on, the time for that free transient to decay to 1 %:
+ln(100) / sigma with sigma the slower decay rate of the rotor's bounce (Cbr/Mr) and tilt
+(Cbr Lbr^2/Jr) on its bearings, the stator held (lightly damped: the coupling's damping, left
+out, only shortens it). RMS values keep the run's statistics window (discard).
+
+Magnetic stability: the pull of an eccentric rotor is nonlinear, F = k_ump e (1 - eps^2)^-1.5
+(eps = e/g0; the same Maxwell stress with the permeance 1/(g0 - e cos theta)), whose tangent
+stiffness k_ump (1 + 2 eps^2)(1 - eps^2)^-2.5 reaches the bearings' 2 Kbr at
+``critical_eccentricity_ratio``: beyond it the rotor is pulled onto the stator whatever the
+linear model says (eps* = 0.625 at Kbr 1e8 N/m, k_ump 3.24e7 N/m).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from scipy.optimize import brentq
 
 from . import motor_health
 from ..physics.parameters import GRAVITY, Parameters
@@ -92,3 +109,28 @@ def rotor_metrics(p: Parameters, eccentricities: dict, forces: dict, rotor_acc: 
         m[f"motor{i}_bearing_P_eq"] = max(m[f"motor{i}_bearing_{tag}_equivalent_load"]
                                           for tag in ROTOR_BEARINGS)
     return m
+
+
+SETTLED = math.log(100.0)       # the free transient decayed to 1 %
+
+
+def settling_time(p: Parameters) -> float:
+    """Time (s) for the rotor's free transient on its bearings to decay to 1 %: ln(100)/sigma,
+    sigma = min(Cbr/Mr, Cbr Lbr^2/Jr) (bounce and tilt, the stator held); inf without damping."""
+    sigma = min(p.Cbr / p.Mr, p.Cbr * p.Lbr ** 2 / p.Jr)
+    return SETTLED / sigma if sigma > 0 else math.inf
+
+
+def steady_state_from(p: Parameters, discard: float) -> float:
+    """Start (s) of the window of the rotor's maxima, DELs, P_eq and rub/stability checks."""
+    return max(float(discard), settling_time(p))
+
+
+def critical_eccentricity_ratio(p: Parameters) -> float:
+    """eps* = e/g0 at which the nonlinear pull's tangent stiffness k_ump (1 + 2 eps^2)
+    (1 - eps^2)^-2.5 reaches the bearings' bounce stiffness 2 Kbr (1.0: no pull, B0 = 0)."""
+    k, kb = ump_stiffness(p), 2 * p.Kbr
+    if k <= 0:
+        return 1.0
+    f = lambda eps: k * (1 + 2 * eps ** 2) * (1 - eps ** 2) ** -2.5 - kb
+    return float(brentq(f, 0.0, 1.0 - 1e-12)) if f(0.0) < 0 else 0.0

@@ -230,6 +230,11 @@ def table(m: dict, inputs: dict, params: Parameters) -> list[str]:
             out += _table(section.title, section.columns, rows)
         if section.footer is not None:
             out.append(section.footer(m))
+    if cond["rotor"] and m.get("rotor_steady_state_from") is not None:
+        out.append(f"  (rotor maxima, air gap, bearing P_eq and rub/stability checks from t = "
+                   f"{m['rotor_steady_state_from']:.3g} s: the rotors' start-up transient excluded; "
+                   "RMS from the discard; magnetic stability limit e/g0 = "
+                   f"{m['rotor_critical_eccentricity_ratio']:.3f}; docs/motor-rotor.md)")
     if cond["g0_placeholder"] and m.get("motor1_air_gap_ratio_max") is not None:
         out.append("  (air-gap ratio |zm-zw|/g0: set the motor's air gap, --set g0=..., to have it "
                    "printed; docs/indices.md)")

@@ -169,25 +169,27 @@ class Parameters:
                plausible=(5e-4, 5e-3))
     # --- separate rotor (used with Scenario(motor_rotor="separate"); docs/motor-rotor.md) ---
     # A 300-600 kW frame-mounted high-speed traction induction motor (4 poles). No single
-    # published data sheet gives all of these; each is an assumed value typical of that class,
-    # with the reasoning in docs/motor-rotor.md (the range is what such motors span).
-    Mr: float = _p(200.0, "kg", "mass", "motor rotor mass (rotor core, cage and shaft)",
+    # published data sheet gives all of these; each is sourced or an engineering estimate with
+    # its reasoning and its plausible range in docs/motor-rotor.md (section "Defaults"), where the
+    # sensitivity of the results to Mr, Kcp, Kbr and B0 over those ranges is tabulated.
+    Mr: float = _p(120.0, "kg", "mass", "motor rotor mass (rotor core, cage and shaft)",
                    convention=PER_MOTOR,
-                   source="assumed, typical of 300-600 kW traction motors (rotor ~ 30-40 % of "
-                          "a 500-700 kg motor; docs/motor-rotor.md)",
+                   source="the rotor as 35 % of the motor (30-40 %, 94-147 kg beside the paper's "
+                          "220 kg stator and shell: Mr = 0.35/0.65 Mm = 118 kg; docs/motor-rotor.md)",
                    plausible=(30.0, 600.0))
-    Jr: float = _p(4.0, "kg m^2", "inertia",
+    Jr: float = _p(2.4, "kg m^2", "inertia",
                    "motor rotor inertia about a transverse axis through its centre (tilt in the "
                    "bearings' plane)",
                    convention=PER_MOTOR,
-                   source="a uniform cylinder of Mr, Rr, Lr: Mr (3 Rr^2 + Lr^2)/12 = 3.95 kg m^2",
+                   source="a uniform cylinder of Mr, Rr, Lr: Mr (3 Rr^2 + Lr^2)/12 = 2.37 kg m^2",
                    plausible=(0.2, 60.0))
-    Kbr: float = _p(1.0e8, "N/m", "stiffness", "radial stiffness of one motor bearing",
+    Kbr: float = _p(1.0e8, "N/m", "stiffness", "radial stiffness of one motor bearing (support)",
                     convention=PER_MOTOR,
-                    source="assumed, typical of the cylindrical/deep-groove roller bearings of "
-                           "traction motors (1e8-1e9 N/m; docs/motor-rotor.md)",
+                    source="engineering estimate: the cylindrical roller bearing alone ~1e9 N/m "
+                           "(Palmgren's line contact), in series with the shaft and end shield "
+                           "(range 5e7-1e9 N/m; docs/motor-rotor.md)",
                     plausible=(1e7, 2e9))
-    Cbr: float = _p(2.0e3, "N s/m", "damping", "radial damping of one motor bearing",
+    Cbr: float = _p(1.5e3, "N s/m", "damping", "radial damping of one motor bearing",
                     convention=PER_MOTOR,
                     source="assumed: ~1 % of critical in rotor bounce with the default Kbr, Mr "
                            "(rolling bearings are lightly damped)",
@@ -196,11 +198,12 @@ class Parameters:
                     convention=GEOMETRY,
                     source="assumed: a 0.6 m bearing span, a 0.40 m core with its end windings",
                     plausible=(0.1, 0.8))
-    Kcp: float = _p(5.0e5, "N/m", "stiffness",
+    Kcp: float = _p(5.0e4, "N/m", "stiffness",
                     "vertical (radial) stiffness of the drive coupling, rotor to wheelset",
                     convention=PER_MOTOR,
-                    source="assumed, typical of gear/membrane couplings of frame-mounted drives "
-                           "(1e5-1e6 N/m radial: they are built to pass torque, not radial force)",
+                    source="engineering estimate (no maker's radial figure found): a double "
+                           "membrane/gear coupling passing the frame-axle travel, 2 K_angular / "
+                           "L_spacer^2, range 1e4-5e5 N/m, well below Kpz (docs/motor-rotor.md)",
                     plausible=(1e4, 1e8))
     Ccp: float = _p(1.0e3, "N s/m", "damping", "vertical damping of the drive coupling",
                     convention=PER_MOTOR, source="assumed (a lightly damped elastic coupling)",
