@@ -13,7 +13,10 @@
    the Table 1 and the trade-off study's recommended designs under both rotor models, and the
    constrained optimum (the study's objective and constraints, CMA-ES) rerun with the rotor.
 
-Writes results.json, responses.png, air_gap.png, rotor_modes.png in --out. ``--quick``: fewer
+5. Attribution and sensitivity (``--tables`` alone: a few seconds): the lumped -> separate
+   changes one step at a time, and the rotor defaults over their plausible ranges (tables.md).
+
+Writes results.json, tables.md, responses.png, air_gap.png, rotor_modes.png in --out. ``--quick``: fewer
 points, a short time-domain run, a small CMA-ES budget.
 """
 from __future__ import annotations
@@ -292,19 +295,28 @@ def main(argv=None):
     ap.add_argument("--out", default="docs/motor_rotor")
     ap.add_argument("--quick", action="store_true", help="smoke run")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tables", action="store_true",
+                    help="only the attribution and sensitivity tables (tables.md, a few seconds)")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     t0 = time.time()
+    att, sens = attribution(), sensitivity()
+    from mbs.util.fileio import atomic_write
+    with atomic_write(os.path.join(args.out, "tables.md"), "w") as f:
+        f.write(tables_markdown(att, sens))
+    if args.tables:
+        print(tables_markdown(att, sens))
+        return
     cfg = ({"speeds": (200.0, 300.0), "duration": 1.0, "n": 3, "budget": 32} if args.quick else
            {"speeds": (160.0, 200.0, 250.0, 300.0, 350.0, 400.0), "duration": 4.0, "n": 7,
             "budget": 320})
-    res = {"config": cfg, "responses": responses(250.0)}
+    res = {"config": cfg, "responses": responses(250.0), "attribution_250": att,
+           "sensitivity_250": sens}
     res["air_gap"] = air_gap(cfg["speeds"], cfg["duration"])
     res["rotor_modes"] = rotor_modes(cfg["n"])
     res["tradeoffs_250"] = tradeoffs(250.0, cfg["budget"], args.seed)
     res["wall_s"] = time.time() - t0
     plot(res, args.out)
-    from mbs.util.fileio import atomic_write
     with atomic_write(os.path.join(args.out, "results.json"), "w") as f:
         json.dump(res, f, indent=1, default=float)
     print(json.dumps({k: v for k, v in res.items() if k not in ("responses",)}, indent=1,
