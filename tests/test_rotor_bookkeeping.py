@@ -66,9 +66,11 @@ def test_mass_bookkeeping_through_the_cli(capsys, tmp_path):
     assert main(["params", "--preset", "ice3-coach"]) == 0
     out = capsys.readouterr().out
     assert "Mw_includes_rotor" in out and "false" in out
-    assert "--motor-rotor separate:      wheelset 900 kg (Mw, kept), rotor 200 kg" in out
+    mr = Parameters().Mr
+    assert f"--motor-rotor separate:      wheelset 900 kg (Mw, kept), rotor {mr:g} kg" in out
     assert main(["params"]) == 0
-    assert "--motor-rotor separate:      wheelset 500 kg (Mw - Mr), rotor 200 kg" in capsys.readouterr().out
+    assert (f"--motor-rotor separate:      wheelset {700 - mr:g} kg (Mw - Mr), rotor {mr:g} kg"
+            in capsys.readouterr().out)
     f = tmp_path / "r.json"
     assert main(["simulate", "--engine", "spectral", "--preset", "ice3-coach",
                  "--motor-rotor", "separate", "--json", str(f)]) == 0
