@@ -252,6 +252,12 @@ METRICS: list[Metric] = [
             "the larger of the motor's two bearings' ISO 281 P_eq", TIME_ONLY),
     *_stats("motor{i}_coupling_force", rms=TIME_ONLY, max=TIME_ONLY, std=SPECTRAL_ONLY),
     *_stats("motor{i}_ump_force", rms=TIME_ONLY, max=TIME_ONLY, std=SPECTRAL_ONLY),
+    _metric("rotor_steady_state_from", "s", "time", "rotor",
+            "start of the window of the rotors' maxima, DELs, P_eq and rub/stability checks: "
+            "max(discard, the start-up transient's 1 % settling time), rotor_health", TIME_ONLY),
+    _metric("rotor_critical_eccentricity_ratio", "-", "air-gap ratio", "rotor",
+            "e/g0 where the nonlinear pull's tangent stiffness reaches 2 Kbr, rotor_health",
+            TIME_ONLY),
 ]
 
 _REGISTERED: list[Metric] = []
