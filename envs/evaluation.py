@@ -405,7 +405,7 @@ def _fast_spectral_metrics(sc: Scenario, keys):
     m = {k: float(v[0]) for k, v in out.items()}
     warnings_ = []
     if wheels:
-        P0 = sc.params.static_wheel_load
+        P0 = sc.params.wheel_load(sc.motor_rotor == "separate")
         loss = contact_loss_probability(P0, [m[k] for k in wheels])    # one call for the four
         warnings_ = validity_warnings({"static_wheel_load": P0, **{k: m[k] for k in wheels},
                                        **{f"wheel{i}_contact_loss_probability": float(loss[i - 1])
