@@ -16,7 +16,8 @@ import numpy as np
 
 from ..util.errors import ParameterError
 from ..physics.parameters import Parameters
-from ..physics.vehicle import DRAWING_HEIGHTS, body_positions, connectors, coords as full_coords
+from ..physics.vehicle import (DRAWING_HEIGHTS, body_kind, body_positions, connectors,
+                               coords as full_coords)
 from .runfile import read_run
 
 TARGET_DRAWN_M = 0.25     # the default factor draws the largest displacement this large
@@ -121,6 +122,9 @@ class SideView:
     environment's ``rgb_array`` render."""
 
     COLORS = {"carbody": "#8cb3e6", "frame": "#e69a4d", "motor": "#4dbf66", "rotor": "#cc3333"}
+    # the connectors drawn as springs: those between two bodies (not a car body bending mode's
+    # own spring), and not the magnetic pull, which is no element of the machine
+    DRAWN = ("secondary", "primary", "km1", "km2", "kmb", "rotor_bearing", "coupling")
 
     def __init__(self, p: Parameters, names):
         import matplotlib
@@ -141,7 +145,7 @@ class SideView:
         ax.set_yticks([])
         self.boxes, self.wheels = {}, {}
         for b in self.names:
-            kind = b.rstrip("0123456789")
+            kind = body_kind(b)
             if kind == "wheelset":          # light and below the motors, which hang beside them
                 self.wheels[b] = ax.add_patch(patches.Circle((self.xb[b], self.height(b)), p.R,
                                                              fc="#c8c8c8", ec="k", zorder=1))
@@ -153,8 +157,7 @@ class SideView:
         self.springs = []
         rotor = "rotor1" in self.names              # separate rotors: their bearings, no Kmb
         for con in connectors(p, full_coords(0, "separate" if rotor else "lumped")):
-            if (not con.name.startswith(("secondary", "primary", "motor", "rotor"))
-                    or "_ump_" in con.name or len(con.ends) != 2):
+            if con.kind not in self.DRAWN:
                 continue
             (u, xu), (lo, xl) = con.ends
             if u in self.names and lo in self.names:
@@ -172,7 +175,7 @@ class SideView:
                   loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=8, frameon=False)
 
     def height(self, body: str) -> float:
-        return DRAWING_HEIGHTS[body.rstrip("0123456789")] + self.p.R
+        return DRAWING_HEIGHTS[body_kind(body)] + self.p.R
 
     def draw(self, z: dict, pitch: dict, F: float, rail_y=None, title: str = ""):
         """Place the bodies for displacements z (m, down) and pitches (rad) drawn F times;

@@ -26,7 +26,8 @@ from ..physics.parameters import Parameters
 from ..physics.scenario import describe_design, well_supported
 from ..util.errors import ParameterError
 from .results import coordinate_signal_name
-from ..physics.vehicle import build_vehicle, symmetry_basis
+from ..physics.vehicle import (MAX_CARBODY_MODES, body_index, body_kind, body_of, build_vehicle,
+                               coords, symmetry_basis)
 
 
 def _label(names, phi, mass, overdamped: bool = False) -> str:
@@ -52,9 +53,12 @@ def _label(names, phi, mass, overdamped: bool = False) -> str:
 
 def _family(coord: str) -> str:
     """The kind of body a coordinate belongs to: "carbody" (its bending too), "frame", ..."""
-    if coord[0] == "q":
-        return "carbody"
-    return coordinate_signal_name(coord).rsplit("_", 1)[0].rstrip("0123456789")
+    return body_kind(body_of(coord))
+
+
+# the body of each coordinate's signal name ('frame2_pitch' -> 'frame2'), every coordinate any
+# vehicle option has: a table, so that no signal name is taken apart
+_SIGNAL_BODY = {coordinate_signal_name(c): body_of(c) for c in coords(MAX_CARBODY_MODES, "separate")}
 
 
 def _dominant(names, phi, mass) -> str:
@@ -64,14 +68,13 @@ def _dominant(names, phi, mass) -> str:
         return f"car body bending {names[k][2:]}"
     dof = names[k][0]                                      # 'z' bounce or 'b' pitch
     kind = "bounce" if dof == "z" else "pitch"
-    body = coordinate_signal_name(names[k]).rsplit("_", 1)[0]
+    body = body_of(names[k])
     family = _family(names[k])
     ref = phi[k]
     members = []
     for i, n in enumerate(names):
-        b = coordinate_signal_name(n).rsplit("_", 1)[0]
         if n[0] == dof and _family(n) == family and energy[i] >= 0.1 * energy[k]:
-            members.append((b[len(family):], float(np.real(phi[i] / ref))))
+            members.append((str(body_index(body_of(n))), float(np.real(phi[i] / ref))))
     if len(members) < 2 or family == "carbody":
         return f"{body} {kind}"
     pos = [m for m, v in members if v > 0]
@@ -233,8 +236,7 @@ def plot_modes(table: dict, path, n: int = 6, track: str = "rigid",
     names = list(modes[0]["shape"])
 
     def lever(name):
-        return levers.get(name.rsplit("_", 1)[0].rstrip("0123456789"), 1.0) \
-            if name.endswith("_pitch") else 1.0
+        return levers.get(body_kind(_SIGNAL_BODY[name]), 1.0) if name.endswith("_pitch") else 1.0
     fig, axes = plt.subplots(len(modes), 1, figsize=(max(8.0, 0.42 * len(names)), 1.9 * len(modes)),
                              sharex=True, squeeze=False, constrained_layout=True)
     for m, ax in zip(modes, axes[:, 0]):
@@ -248,7 +250,7 @@ def plot_modes(table: dict, path, n: int = 6, track: str = "rigid",
                      + (f" ({m['symmetry']})" if m.get("symmetry") else ""), fontsize=9)
         ax.grid(alpha=0.3, axis="y")
     symbol = {"carbody": "Lc", "frame": "Lt", "motor": "L1"}       # pitch_levers' symbols
-    ticks = [f"{k} x {symbol[k.rsplit('_', 1)[0].rstrip('0123456789')]}"
+    ticks = [f"{k} x {symbol[body_kind(_SIGNAL_BODY[k])]}"
              if k.endswith("_pitch") else k for k in names]
     axes[-1, 0].set_xticks(range(len(names)), ticks, rotation=60, ha="right", fontsize=8)
     where = "on the rigid track" if track == "rigid" else f"standing on the {track} track"

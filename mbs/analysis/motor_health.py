@@ -23,17 +23,20 @@ import numpy as np
 from . import fatigue
 from ..util.errors import ParameterError
 from ..physics.parameters import GRAVITY, Parameters
-from ..physics.vehicle import COORDS, build_vehicle, connectors
+from ..physics.vehicle import COORDS, body_names, build_vehicle, connectors
 
-MOTOR_CONNECTORS = (("km1", "Km1"), ("km2", "Km2"), ("bearing", "Kmb"))   # metric tag, connector suffix
+MOTOR_CONNECTORS = (("km1", "km1"), ("km2", "km2"), ("bearing", "kmb"))   # metric tag, connector kind
 HANGERS = ("km1", "km2")            # the connectors whose fatigue (DEL) and travel are reported
+# the hanger force signals by name: a table, so that no signal name is taken apart
+HANGER_FORCES = frozenset(f"{motor}_{tag}_force" for motor, (kind, _) in body_names(False).items()
+                          if kind == "motor" for tag in HANGERS)
 DEL_SUFFIX = {5.0: "_del", 3.0: "_del_m3"}   # Wöhler exponent -> key suffix of the force's DEL
 assert tuple(DEL_SUFFIX) == fatigue.WOHLER_EXPONENTS
 
 
 def is_hanger_force(name: str) -> bool:
     """True for the force signals ``motor{i}_km1_force`` and ``motor{i}_km2_force``."""
-    return name.startswith("motor") and name.endswith("_force") and name.split("_")[1] in HANGERS
+    return name in HANGER_FORCES
 
 
 def travel_name(force_name: str) -> str:
@@ -51,19 +54,16 @@ def active_motor_connectors(p: Parameters, motor: str, coords: tuple = COORDS) -
     """{connector name: Connector} of the motor suspension that deforms in motor option ``motor``
     (names ``motor{i}_Km1``, ``motor{i}_Km2``, ``motor{i}_Kmb``), weights over ``coords``."""
     active = {c.name for c in build_vehicle(p, motor).connectors}
-    return {c.name: c for c in connectors(p, coords)
-            if c.name.startswith("motor") and c.name in active}
+    kinds = {kind for _, kind in MOTOR_CONNECTORS}
+    return {c.name: c for c in connectors(p, coords) if c.kind in kinds and c.name in active}
 
 
 def motor_force_connectors(p: Parameters, motor: str, coords: tuple = COORDS) -> dict:
     """{force signal name ``motor{i}_{km1|km2|bearing}_force``: Connector} of the motor
     suspension active in motor option ``motor`` (the names every engine reports them by)."""
-    tags = {suffix: tag for tag, suffix in MOTOR_CONNECTORS}
-    out = {}
-    for name, con in active_motor_connectors(p, motor, coords).items():
-        motor_name, suffix = name.split("_")
-        out[f"{motor_name}_{tags[suffix]}_force"] = con
-    return out
+    tags = {kind: tag for tag, kind in MOTOR_CONNECTORS}
+    return {f"motor{con.index}_{tags[con.kind]}_force": con
+            for con in active_motor_connectors(p, motor, coords).values()}
 
 
 def air_gap_ratio(clearance, g0: float) -> np.ndarray:

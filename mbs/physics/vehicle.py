@@ -84,12 +84,21 @@ def body_names(rotors: bool = True) -> dict:
 _BODY_NAMES = body_names()
 
 
-def body_kind(name: str) -> str:
-    """The kind of a body by its name ('frame2' -> 'frame'), from the table of ``body_names``."""
+def _body_entry(name: str) -> tuple:
     try:
-        return _BODY_NAMES[name][0]
+        return _BODY_NAMES[name]
     except KeyError:
         raise ParameterError(f"unknown body {name!r}; bodies: {', '.join(_BODY_NAMES)}") from None
+
+
+def body_kind(name: str) -> str:
+    """The kind of a body by its name ('frame2' -> 'frame'), from the table of ``body_names``."""
+    return _body_entry(name)[0]
+
+
+def body_index(name: str) -> int:
+    """The index of a body by its name ('frame2' -> 2, 'carbody' -> 0), from ``body_names``."""
+    return _body_entry(name)[1]
 
 
 @dataclass(frozen=True)

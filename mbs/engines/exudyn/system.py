@@ -14,7 +14,7 @@ from ...util.progress import progress_bar
 from . import newton as kn
 from .items import ModelItems
 from .items import HEIGHT
-from ...physics.vehicle import body_of
+from ...physics.vehicle import body_kind, body_of
 
 NEWTON_OPTIONS = ("accelerated", "exudyn")
 KINEMATICS = ("exact", "small-angle")   # suspension elements: native connectors between
@@ -159,7 +159,7 @@ class ExudynSystem:
         held = set(getattr(self.build, "matrix_elements", ()))
         return [c.name for c in self.model.vehicle.connectors
                 if c.name in self.items and c.name not in held
-                and not c.name.startswith("carbody_bending")]
+                and c.kind != "carbody_bending"]
 
     def compressions(self, x: np.ndarray) -> np.ndarray:
         """Contact compressions (m) for the global coordinate vector x at the cached step."""
@@ -602,7 +602,7 @@ def residual_resolution(model) -> float:
     # Exudyn forms each connector's elongation from the markers' absolute heights (the wheel
     # radius plus the drawing height, ~0.5-2.4 m), not from the displacements: its roundoff is
     # eps k (|z| + height), which a stiff element (the rotor bearings, 1e8 N/m) makes the largest
-    height = np.array([HEIGHT[body_of(n).rstrip("0123456789")] + model.scenario.params.R
+    height = np.array([HEIGHT[body_kind(body_of(n))] + model.scenario.params.R
                        if n[0] == "z" else 0.0 for n in veh.names])
     for con in veh.connectors:      # |k|: the magnetic pull is a negative stiffness
         rows_v = rows_v + abs(con.k) * np.abs(con.w) * (np.abs(con.w) @ (np.abs(q) + height))
