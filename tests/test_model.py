@@ -106,3 +106,22 @@ def test_modes_plot_on_a_track_and_overdamped_names(tmp_path, capsys):
     assert len(labels) == 2 and len(set(labels)) == 2, labels
     assert main(["modes", "--track", "slab", "--plot", str(slab)]) == 0
     assert rigid.read_bytes() != slab.read_bytes()
+
+
+@pytest.mark.parametrize("motor_rotor", ["lumped", "separate"])
+@pytest.mark.parametrize("motor", ["elastic", "lumped", "isolated"])
+def test_reduced_bodies_move_with_the_reduced_mass_matrix(motor, motor_rotor):
+    """vehicle.reduced_bodies (the bodies an engine builds, a lumped motor in its frame) carry
+    the mass and pitch inertia the reduction T^T M T gives their coordinates."""
+    from mbs.physics.vehicle import reduced_bodies
+    p = Parameters()
+    veh = build_vehicle(p, motor, 2, motor_rotor)
+    got = reduced_bodies(p, veh)
+    assert {b.name for b in got} == {name for name, _ in veh.nodes}
+    for b in got:
+        iz = veh.names.index(veh.coords[b.z])
+        assert b.mass == pytest.approx(veh.M[iz, iz], rel=1e-14)
+        if b.beta is not None:
+            ib = veh.names.index(veh.coords[b.beta])
+            assert b.inertia == pytest.approx(veh.M[ib, ib], rel=1e-14)
+            assert veh.M[iz, ib] == 0.0

@@ -41,6 +41,7 @@ it) and the wheelset keeps Mw - Mr (the paper's Mw holds the rotor).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -491,6 +492,35 @@ def build_vehicle(p: Parameters, option: str = "elastic", carbody_modes: int = 0
         connectors=tuple(active), nodes=tuple((b, tuple(ix)) for b, ix in groups.items()),
         coords=full, motor_rotor=motor_rotor, preloads=preloads,
     )
+
+
+def motors_on_frame(j: int) -> list[int]:
+    """The motors i (1-4) that hang on frame j (1, 2)."""
+    return [i for i in range(1, 5) if WHEEL_FRAME[i - 1] == j]
+
+
+def reduced_bodies(p: Parameters, veh: VehicleModel) -> list[Body]:
+    """The bodies that stay bodies in ``veh``'s motor option (those of ``veh.nodes``), each with
+    the mass (kg) and pitch inertia (kg m^2, about its centre) it moves with. A ``lumped`` motor
+    is a rigid part of its frame, so the frame carries Mt + sum Mm and Jt + sum (Jm + Mm d^2),
+    d (m) each motor's offset from the frame centre (motor_positions): the diagonal the
+    reduction T^T M T gives it (equal to rounding; the off-diagonal mass-pitch term cancels, as
+    the two motors sit at +-d). For engines that build bodies rather than take M."""
+    kept = {name for name, _ in veh.nodes}
+    full = {body.name: body for body in bodies(p, veh.coords)}
+    out = []
+    for body in full.values():
+        if body.name not in kept:
+            continue
+        if veh.option == "lumped" and body.kind == "frame":
+            mass, inertia = body.mass, body.inertia
+            for i in motors_on_frame(body.index):
+                motor, d = full[f"motor{i}"], motor_positions(p)[i - 1]
+                mass += motor.mass
+                inertia += motor.inertia + motor.mass * d * d
+            body = dataclasses.replace(body, mass=mass, inertia=inertia)
+        out.append(body)
+    return out
 
 
 def coupling_alignment(active, K: np.ndarray, f_g: np.ndarray, names) -> tuple:

@@ -41,17 +41,13 @@ import numpy as np
 from ...physics.parameters import GRAVITY
 from ...physics.track import rail_modes
 from ...physics.track_basis import shift_structured
-from ...physics.vehicle import (DRAWING_HEIGHTS, WHEEL_FRAME, bodies, body_positions, connectors,
-                        motor_positions)
+from ...physics.vehicle import (DRAWING_HEIGHTS, WHEEL_FRAME, bending_modes, body_index, body_kind,
+                                body_positions, connectors, motor_positions, reduced_bodies)
 from . import newton as kn
 
 # Heights (m) of the body reference points above the wheel centres: they place the drawing
 # only (every element acts vertically, so no force depends on them).
 HEIGHT = DRAWING_HEIGHTS
-
-
-def _kind(body: str) -> str:
-    return body.rstrip("0123456789")
 
 
 class TrackSubstructure:
@@ -153,166 +149,215 @@ class ModelItems:
     """
 
     def __init__(self, exu, mbs, model, kinematics: str = "exact"):
-        from exudyn.itemInterface import (LoadForceVector, LoadMassProportional,
-                                          MarkerBodyMass, MarkerBodyPosition, MarkerNodeCoordinate,
-                                          Node1D, NodeGenericODE2, NodePointGround,
-                                          NodeRigidBody2D, ObjectConnectorCartesianSpringDamper,
-                                          ObjectConnectorCoordinateSpringDamper, ObjectGenericODE2,
-                                          ObjectGround, ObjectMass1D, ObjectRigidBody2D,
-                                          VObjectConnectorCartesianSpringDamper, VObjectGround,
-                                          VObjectMass1D, VObjectRigidBody2D)
-        import exudyn.graphics as gfx
-
         self.exu, self.mbs, self.model = exu, mbs, model
         self.kinematics = kinematics
-        sc, veh, p = model.scenario, model.vehicle, model.scenario.params
-        self.h = sc.dt
+        self.p = model.scenario.params
+        self.h = model.scenario.dt
         self.items: dict[str, int] = {}
-        items = self.items
-        names = list(veh.names)
-        q0 = model.q0
-        remaining = {b for b, _ in veh.nodes}
-        body_x = body_positions(p, rotors=True)
-        self.body_x = body_x
+        self.names = list(model.vehicle.names)                  # the vehicle coordinates q
+        self.remaining = {b for b, _ in model.vehicle.nodes}    # the bodies the motor option keeps
+        self.body_x = body_positions(self.p, rotors=True)
+        self.body_item: dict[str, int] = {}
         self.coord_map: dict[str, tuple[int, int, float]] = {}
         self.node_size: dict[int, int] = {}
         self.coord_offset: dict[str, float] = {}    # model = sign * Exudyn + offset
         self.graphics: dict = {}                     # Python drawing functions, by item name
+        self.symbolic = []          # Exudyn's symbolic user functions: kept alive with the items
+        # the order of the items is the order of the ODE2 coordinates: keep it
+        self._add_ground()
+        for body in reduced_bodies(self.p, model.vehicle):
+            self._add_body(body)
+        self._add_bending()
+        self._add_suspension(kinematics)
+        self._add_preloads()
+        self._add_unbalance()
+        self._add_track()
+        if self.has_contact:
+            self._add_contact()
+            self._add_rail_graphics()
+        self.load_step(0)
 
-        items["ground"] = ground = mbs.AddObject(ObjectGround(
+    # --- bodies: reference = the static equilibrium, initial displacements zero -------------
+    def _add_ground(self):
+        from exudyn.itemInterface import ObjectGround, VObjectGround
+        import exudyn.graphics as gfx
+        p = self.p
+        self.items["ground"] = self.mbs.AddObject(ObjectGround(
             name="ground", visualization=VObjectGround(graphicsData=[
                 gfx.Lines([[-p.Lcar, -p.R, 0], [p.Lcar, -p.R, 0]], color=gfx.color.grey)])))
-        # --- bodies: reference = the static equilibrium, initial displacements zero ----------
-        self.body_item, self.body_kind = {}, {}
-        lumped = sc.motor == "lumped"
-        for body in bodies(p, veh.coords):
-            if body.name not in remaining:
-                continue
-            kind = _kind(body.name)
-            y_ref = HEIGHT[kind] + p.R          # unloaded height of the reference point
-            iz = names.index(veh.coords[body.z])
-            z0 = float(q0[iz])
-            if kind == "wheelset":
-                nd = mbs.AddNode(Node1D(name=body.name, referenceCoordinates=[-z0],
-                                        initialCoordinates=[0.0], initialVelocities=[0.0]))
-                ob = mbs.AddObject(ObjectMass1D(
-                    name=body.name, nodeNumber=nd, mass=body.mass,
-                    referencePosition=[body_x[body.name], y_ref, 0.0],
-                    referenceRotation=[[0, -1, 0], [1, 0, 0], [0, 0, 1]],     # local x -> global y
-                    visualization=VObjectMass1D(graphicsData=[
-                        gfx.Circle(radius=p.R, color=gfx.color.darkgrey)])))
-                self.coord_map[names[iz]] = (nd, 0, -1.0)
-                self.node_size[nd] = 1
-            else:
-                ib = names.index(veh.coords[body.beta])
-                mass, inertia = body.mass, body.inertia
-                if lumped and kind == "frame":        # the motors are rigid parts of the frame
-                    for d in self._frame_motors(p, body.name):
-                        mass += p.Mm
-                        inertia += p.Jm + p.Mm * d * d
-                beta0 = float(q0[ib])
-                nd = mbs.AddNode(NodeRigidBody2D(
-                    name=body.name, referenceCoordinates=[body_x[body.name], y_ref - z0, beta0],
-                    initialCoordinates=[0.0, 0.0, 0.0], initialVelocities=[0.0, 0.0, 0.0]))
-                ob = mbs.AddObject(ObjectRigidBody2D(
-                    name=body.name, nodeNumber=nd, mass=mass, inertia=inertia,
-                    visualization=VObjectRigidBody2D(graphicsData=[
-                        gfx.Brick(size=self._box(p, kind), color=_COLOR[kind])])))
-                self.coord_map[names[iz]] = (nd, 1, -1.0)
-                self.node_size[nd] = 3
-                self.coord_map[names[ib]] = (nd, 2, 1.0)
-                self.coord_offset[names[ib]] = beta0
-            self.coord_offset[names[iz]] = z0
-            items[body.name] = ob
-            items[f"{body.name}_node"] = nd
-            self.body_item[body.name] = ob
-            mm = mbs.AddMarker(MarkerBodyMass(name=f"{body.name}_mass", bodyNumber=ob))
-            items[f"gravity_{body.name}"] = mbs.AddLoad(LoadMassProportional(
-                name=f"gravity_{body.name}", markerNumber=mm, loadVector=[0.0, -GRAVITY, 0.0]))
 
-        # --- flexible car body: bending coordinates (modal mass Mc), own springs to ground ---
-        # (modal coordinates, not positions: they start at their static values, reference 0)
-        bend = [i for i, n in enumerate(names) if n.startswith("qc")]
+    def _add_body(self, body):
+        """A body (vehicle.reduced_bodies: a lumped motor's mass is in its frame) with its
+        gravity load, its node's reference at the static equilibrium."""
+        from exudyn.itemInterface import LoadMassProportional, MarkerBodyMass
+        iz = self.names.index(self.model.vehicle.coords[body.z])
+        z0 = float(self.model.q0[iz])
+        add = self._add_wheelset if body.kind == "wheelset" else self._add_rigid_body
+        nd, ob = add(body, iz, z0, HEIGHT[body.kind] + self.p.R)
+        self.coord_offset[self.names[iz]] = z0
+        items = self.items
+        items[body.name] = ob
+        items[f"{body.name}_node"] = nd
+        self.body_item[body.name] = ob
+        mm = self.mbs.AddMarker(MarkerBodyMass(name=f"{body.name}_mass", bodyNumber=ob))
+        items[f"gravity_{body.name}"] = self.mbs.AddLoad(LoadMassProportional(
+            name=f"gravity_{body.name}", markerNumber=mm, loadVector=[0.0, -GRAVITY, 0.0]))
+
+    def _add_wheelset(self, body, iz: int, z0: float, y_ref: float):
+        """A wheelset (bounce only): a Node1D along y; its static z0 (m) is the reference and
+        y_ref (m) the unloaded height of its centre. Returns (node, object)."""
+        from exudyn.itemInterface import Node1D, ObjectMass1D, VObjectMass1D
+        import exudyn.graphics as gfx
+        nd = self.mbs.AddNode(Node1D(name=body.name, referenceCoordinates=[-z0],
+                                     initialCoordinates=[0.0], initialVelocities=[0.0]))
+        ob = self.mbs.AddObject(ObjectMass1D(
+            name=body.name, nodeNumber=nd, mass=body.mass,
+            referencePosition=[self.body_x[body.name], y_ref, 0.0],
+            referenceRotation=[[0, -1, 0], [1, 0, 0], [0, 0, 1]],     # local x -> global y
+            visualization=VObjectMass1D(graphicsData=[
+                gfx.Circle(radius=self.p.R, color=gfx.color.darkgrey)])))
+        self.coord_map[self.names[iz]] = (nd, 0, -1.0)
+        self.node_size[nd] = 1
+        return nd, ob
+
+    def _add_rigid_body(self, body, iz: int, z0: float, y_ref: float):
+        """A body with bounce and pitch: a NodeRigidBody2D whose reference is the static height
+        y_ref - z0 (m) and pitch beta0 (rad). Returns (node, object)."""
+        from exudyn.itemInterface import NodeRigidBody2D, ObjectRigidBody2D, VObjectRigidBody2D
+        import exudyn.graphics as gfx
+        ib = self.names.index(self.model.vehicle.coords[body.beta])
+        beta0 = float(self.model.q0[ib])
+        nd = self.mbs.AddNode(NodeRigidBody2D(
+            name=body.name, referenceCoordinates=[self.body_x[body.name], y_ref - z0, beta0],
+            initialCoordinates=[0.0, 0.0, 0.0], initialVelocities=[0.0, 0.0, 0.0]))
+        ob = self.mbs.AddObject(ObjectRigidBody2D(
+            name=body.name, nodeNumber=nd, mass=body.mass, inertia=body.inertia,
+            visualization=VObjectRigidBody2D(graphicsData=[
+                gfx.Brick(size=self._box(self.p, body.kind), color=_COLOR[body.kind])])))
+        self.coord_map[self.names[iz]] = (nd, 1, -1.0)
+        self.node_size[nd] = 3
+        self.coord_map[self.names[ib]] = (nd, 2, 1.0)
+        self.coord_offset[self.names[ib]] = beta0
+        return nd, ob
+
+    def _add_bending(self):
+        """A flexible car body's bending coordinates: one generic node and object (modal mass
+        Mc each). They are modal coordinates, not positions: they start at their static values,
+        reference 0. Then the ground coordinate the modes' own springs pull against."""
+        from exudyn.itemInterface import (MarkerNodeCoordinate, NodeGenericODE2, NodePointGround,
+                                          ObjectGenericODE2)
+        mbs, q0 = self.mbs, self.model.q0
+        bend = bending_modes(self.names)        # (index in q, mode number k)
         self.bending_node = None
+        self._bending_coordinate = {k: j for j, (_, k) in enumerate(bend)}   # k -> node coordinate
         if bend:
             nb = len(bend)
             nd = mbs.AddNode(NodeGenericODE2(
                 name="carbody_bending", numberOfODE2Coordinates=nb, referenceCoordinates=[0.0] * nb,
-                initialCoordinates=[-q0[i] for i in bend], initialCoordinates_t=[0.0] * nb))
-            self.bending_node = items["carbody_bending_node"] = nd
+                initialCoordinates=[-q0[i] for i, _ in bend], initialCoordinates_t=[0.0] * nb))
+            self.bending_node = self.items["carbody_bending_node"] = nd
             self.node_size[nd] = nb
-            items["carbody_bending"] = mbs.AddObject(ObjectGenericODE2(
-                name="carbody_bending", nodeNumbers=[nd], massMatrix=p.Mc * np.eye(nb),
-                jacobianUserFunction=linear_jacobian(exu, nb, sparse=False)))
-            for j, i in enumerate(bend):
-                self.coord_map[names[i]] = (nd, j, -1.0)
+            self.items["carbody_bending"] = mbs.AddObject(ObjectGenericODE2(
+                name="carbody_bending", nodeNumbers=[nd], massMatrix=self.p.Mc * np.eye(nb),
+                jacobianUserFunction=linear_jacobian(self.exu, nb, sparse=False)))
+            for j, (i, _) in enumerate(bend):
+                self.coord_map[self.names[i]] = (nd, j, -1.0)
         gnode = mbs.AddNode(NodePointGround(name="ground_node"))
         self._ground_coord = mbs.AddMarker(MarkerNodeCoordinate(
             name="ground_coordinate", nodeNumber=gnode, coordinate=0))
 
-        # --- suspension connectors --------------------------------------------------------
+    # --- suspension -------------------------------------------------------------------------
+    def _add_suspension(self, kinematics: str):
+        """The elements the motor option keeps: a bending mode's own spring to ground; every
+        other element as markers at its ends and a Cartesian spring-damper between them, or,
+        with small-angle kinematics or on a flexible car body's floor, a part of the one
+        assembled ``suspension`` object."""
+        veh = self.model.vehicle
         active = {c.name: c for c in veh.connectors}
         matrix_elements = []        # (connector, (lower marker, upper marker)) held as K, C
-        for con in connectors(p, veh.coords):
+        for con in connectors(self.p, veh.coords):
             if con.name not in active:
                 continue
-            if con.name.startswith("carbody_bending"):
-                k = int(con.name[len("carbody_bending"):])
-                mk = mbs.AddMarker(MarkerNodeCoordinate(
-                    name=f"carbody_bending{k}_coordinate", nodeNumber=self.bending_node,
-                    coordinate=bend.index(names.index(f"qc{k}"))))
-                items[con.name] = mbs.AddObject(ObjectConnectorCoordinateSpringDamper(
-                    name=con.name, markerNumbers=[self._ground_coord, mk],
-                    stiffness=con.k, damping=con.c))
+            if con.kind == "carbody_bending":
+                self._add_bending_spring(con)
                 continue
             (upper, xu), (lower, xl) = con.ends
-            m_up, y_up = self._marker(upper, xu, ground, remaining, p, MarkerBodyPosition)
-            m_lo, y_lo = self._marker(lower, xl, ground, remaining, p, MarkerBodyPosition)
-            items[f"{con.name}_upper"], items[f"{con.name}_lower"] = m_up, m_lo
-            if kinematics == "small-angle" or (bend and "carbody" in (upper, lower)):
+            m_up, y_up = self._marker(upper, xu)
+            m_lo, y_lo = self._marker(lower, xl)
+            self.items[f"{con.name}_upper"], self.items[f"{con.name}_lower"] = m_up, m_lo
+            on_floor = self.bending_node is not None and "carbody" in (upper, lower)
+            if kinematics == "small-angle" or on_floor:
                 matrix_elements.append((active[con.name], (m_lo, m_up)))
-                continue
-            # markers [lower, upper]: Exudyn's force k (y_upper - y_lower - offset) pulls the
-            # markers together; offset = the unloaded distance, so the equilibrium preload is
-            # the model's static elongation
-            items[con.name] = mbs.AddObject(ObjectConnectorCartesianSpringDamper(
-                name=con.name, markerNumbers=[m_lo, m_up], stiffness=[0.0, con.k, 0.0],
-                damping=[0.0, con.c, 0.0], offset=[0.0, y_up - y_lo, 0.0],
-                visualization=VObjectConnectorCartesianSpringDamper(drawSize=0.06)))
+            else:
+                self._add_spring_damper(con, m_lo, m_up, y_up - y_lo)
         if matrix_elements:
-            items["suspension"] = self._matrix_suspension(matrix_elements)
+            self.items["suspension"] = self._matrix_suspension(matrix_elements)
 
-        # --- drive couplings aligned at the static ride height (vehicle.coupling_alignment):
-        # their preload, a constant force pair at the coupling's ends (z down: y = -z) --------
+    def _add_bending_spring(self, con):
+        """Bending mode k's own stiffness and damping (con.k N/m, con.c N s/m on its modal
+        coordinate), a coordinate spring-damper to ground."""
+        from exudyn.itemInterface import MarkerNodeCoordinate, ObjectConnectorCoordinateSpringDamper
+        k = con.index
+        mk = self.mbs.AddMarker(MarkerNodeCoordinate(
+            name=f"carbody_bending{k}_coordinate", nodeNumber=self.bending_node,
+            coordinate=self._bending_coordinate[k]))
+        self.items[con.name] = self.mbs.AddObject(ObjectConnectorCoordinateSpringDamper(
+            name=con.name, markerNumbers=[self._ground_coord, mk], stiffness=con.k, damping=con.c))
+
+    def _add_spring_damper(self, con, m_lo: int, m_up: int, length: float):
+        """A Cartesian spring-damper acting on y between markers [lower, upper]: Exudyn's force
+        k (y_upper - y_lower - offset) pulls the markers together; offset = the unloaded
+        distance ``length`` (m), so the equilibrium preload is the model's static elongation."""
+        from exudyn.itemInterface import (ObjectConnectorCartesianSpringDamper,
+                                          VObjectConnectorCartesianSpringDamper)
+        self.items[con.name] = self.mbs.AddObject(ObjectConnectorCartesianSpringDamper(
+            name=con.name, markerNumbers=[m_lo, m_up], stiffness=[0.0, con.k, 0.0],
+            damping=[0.0, con.c, 0.0], offset=[0.0, length, 0.0],
+            visualization=VObjectConnectorCartesianSpringDamper(drawSize=0.06)))
+
+    def _add_preloads(self):
+        """The drive couplings aligned at the static ride height (vehicle.coupling_alignment):
+        their preload (N), a constant force pair at the coupling's ends (z down: y = -z)."""
+        from exudyn.itemInterface import LoadForceVector
+        veh = self.model.vehicle
+        ends = {c.name: c.ends for c in connectors(self.p, veh.coords)}
         for name, force in veh.preloads:
-            (upper, xu), (lower, xl) = {c.name: c for c in connectors(p, veh.coords)}[name].ends
+            (upper, xu), (lower, xl) = ends[name]
             for end, x, fy in ((upper, xu, -force), (lower, xl, force)):
-                m, _ = self._marker(end, x, ground, remaining, p, MarkerBodyPosition)
+                m, _ = self._marker(end, x)
                 if m is not None:
-                    items[f"{name}_preload_{end}"] = mbs.AddLoad(LoadForceVector(
+                    self.items[f"{name}_preload_{end}"] = self.mbs.AddLoad(LoadForceVector(
                         name=f"{name}_preload_{end}", markerNumber=m, loadVector=[0.0, fy, 0.0]))
 
-        # --- rotor unbalance: a vertical force F_u cos(w t) at each motor's (or rotor's) centre --
-        F, omega = model.unbalance, sc.omega
-        self.symbolic = []          # Exudyn's symbolic user functions: kept alive with the items
-        if F != 0.0:
-            def unbalance(mbs_, t, load):
-                return [0.0, -F * np.cos(omega * t), 0.0]
+    def _add_unbalance(self):
+        """The rotor unbalance: a vertical force F_u cos(w t) (N) at each motor's (or separate
+        rotor's) centre, recorded as a symbolic user function where this Exudyn can."""
+        from exudyn.itemInterface import LoadForceVector
+        model, exu = self.model, self.exu
+        F, omega = model.unbalance, model.scenario.omega
+        if F == 0.0:
+            return
 
-            def unbalance_symbolic(mbs_, t, load):
-                return [0.0, -F * exu.symbolic.cos(omega * t), 0.0]
-            carrier = "rotor" if sc.motor_rotor == "separate" else "motor"   # where it acts
-            for i in range(1, 5):
-                m, _ = self._marker(f"{carrier}{i}", 0.0, ground, remaining, p, MarkerBodyPosition)
-                load = items[f"unbalance_motor{i}"] = mbs.AddLoad(LoadForceVector(
-                    name=f"unbalance_motor{i}", markerNumber=m, loadVector=[0.0, 0.0, 0.0],
-                    loadVectorUserFunction=unbalance))
-                self._make_symbolic(load, unbalance_symbolic)
+        def unbalance(mbs_, t, load):
+            return [0.0, -F * np.cos(omega * t), 0.0]
 
-        # --- track substructure and wheel-rail contact ------------------------------------
+        def unbalance_symbolic(mbs_, t, load):
+            return [0.0, -F * exu.symbolic.cos(omega * t), 0.0]
+        carrier = "rotor" if model.scenario.motor_rotor == "separate" else "motor"   # where it acts
+        for i in range(1, 5):
+            m, _ = self._marker(f"{carrier}{i}", 0.0)
+            load = self.items[f"unbalance_motor{i}"] = self.mbs.AddLoad(LoadForceVector(
+                name=f"unbalance_motor{i}", markerNumber=m, loadVector=[0.0, 0.0, 0.0],
+                loadVectorUserFunction=unbalance))
+            self._make_symbolic(load, unbalance_symbolic)
+
+    # --- track substructure -------------------------------------------------------------------
+    def _add_track(self):
+        """The track window's items (none on a rigid track) and the per-step contact data."""
+        model = self.model
         self.track = None
         if model.track is not None:
-            self.track = TrackSubstructure(exu, mbs, model.track, model.u0, items)
+            self.track = TrackSubstructure(self.exu, self.mbs, model.track, model.u0, self.items)
         self.NM = self.track.NM if self.track is not None else 0
         self.has_contact = model.has_contact
         self.cache = {"k": -1, "Z": np.zeros((4, self.NM)), "zv": np.zeros(4)}
@@ -321,10 +366,6 @@ class ModelItems:
                         else (1.0, 0.0)) + (np.arange(self.NM, dtype=np.int64),)
         self.mode = {"jacobian": True}
         self.wheel_z0 = np.zeros(4)
-        if self.has_contact:
-            self._add_contact(exu, mbs, ObjectGenericODE2)
-            self._add_rail_graphics(exu, mbs, gfx, ObjectGround, VObjectGround, p)
-        self.load_step(0)
 
     def _make_symbolic(self, load, function):
         """Replace a load's Python user function by Exudyn's symbolic recording of ``function``
@@ -340,37 +381,33 @@ class ModelItems:
 
     # --- geometry ---------------------------------------------------------------------------
     @staticmethod
-    def _frame_motors(p, frame) -> list:
-        j = int(frame[-1])
-        return [motor_positions(p)[i] for i in range(4) if WHEEL_FRAME[i] == j]
-
-    @staticmethod
     def _box(p, kind):
         return {"carbody": [p.Lcar, 1.2, 1.0], "frame": [2 * p.Lt + 0.8, 0.25, 0.5],
                 "motor": [0.7, 0.45, 0.4], "rotor": [2 * p.Lbr, 2 * p.Rr, 0.3]}[kind]
 
-    def _host(self, body, x, remaining, p):
+    def _host(self, body, x):
         """(body that carries the point, local x offset): a lumped motor's point lies on its frame."""
-        if body in remaining:
+        if body in self.remaining:
             return body, x
-        if body.startswith("motor") and self.model.scenario.motor == "lumped":
-            i = int(body[-1])
-            return f"frame{WHEEL_FRAME[i - 1]}", motor_positions(p)[i - 1] + x
+        if self.model.scenario.motor == "lumped" and body_kind(body) == "motor":
+            i = body_index(body)
+            return f"frame{WHEEL_FRAME[i - 1]}", motor_positions(self.p)[i - 1] + x
         return None, self.body_x[body] + x        # held fixed: a point on the ground
 
-    def _marker(self, body, x, ground, remaining, p, MarkerBodyPosition):
+    def _marker(self, body, x):
         """A position marker at offset x (m) ahead of a body's centre, on the body that carries
         the point, and the height (m) of the point in the unloaded vehicle (z = 0, beta = 0).
         The marker turns with its body from the static pitch on, like every marker a user adds
         (the static pitches are below 3e-4 rad: the lever arms differ from x by < 1e-7)."""
-        host, xl = self._host(body, x, remaining, p)
+        from exudyn.itemInterface import MarkerBodyPosition
+        host, xl = self._host(body, x)
         if host is None:
-            y = HEIGHT[_kind(body)] + p.R
+            y = HEIGHT[body_kind(body)] + self.p.R
             return self.mbs.AddMarker(MarkerBodyPosition(
-                bodyNumber=ground, localPosition=[xl, y, 0.0])), y
+                bodyNumber=self.items["ground"], localPosition=[xl, y, 0.0])), y
         return (self.mbs.AddMarker(MarkerBodyPosition(
             bodyNumber=self.body_item[host], localPosition=[xl, 0.0, 0.0])),
-            HEIGHT[_kind(host)] + p.R)
+            HEIGHT[body_kind(host)] + self.p.R)
 
     def _matrix_suspension(self, elements):
         """One ``ObjectGenericODE2`` holding sum k w w^T and sum c w w^T of the elements (small-
@@ -419,8 +456,11 @@ class ModelItems:
             visualization=VObjectGenericODE2(graphicsDataUserFunction=draw)))
 
     # --- contact ----------------------------------------------------------------------------
-    def _add_contact(self, exu, mbs, ObjectGenericODE2):
-        veh = self.model.vehicle
+    def _add_contact(self):
+        """The wheel-rail contact, one ObjectGenericODE2 over [rail modes, wheelsets] (module
+        docstring); its force and Jacobian read the per-step data of ``cache``."""
+        from exudyn.itemInterface import ObjectGenericODE2
+        exu, mbs, veh = self.exu, self.mbs, self.model.vehicle
         nodes = ([self.track.nodes[0]] if self.track is not None else [])
         wheel_names = [veh.names[int(np.argmax(row))] for row in veh.wheel]
         for n in wheel_names:
@@ -459,10 +499,12 @@ class ModelItems:
             massMatrix=_triplets(exu, [], [], [], n_int), forceVector=[0.0] * n_int,
             jacobianUserFunction=jacobian))
 
-    def _add_rail_graphics(self, exu, mbs, gfx, ObjectGround, VObjectGround, p):
+    def _add_rail_graphics(self):
         """The rail drawn as its deflected line under the window, at the scale of the bodies,
         from the state being shown (its time gives the window's position)."""
-        model = self.model
+        from exudyn.itemInterface import ObjectGround, VObjectGround
+        import exudyn.graphics as gfx
+        exu, mbs, model, p = self.exu, self.mbs, self.model, self.p
         x_lead = self.body_x["wheelset1"]
         state = {"ltg": None}
         xs = np.linspace(0.0, model.track.L, 200) if self.track is not None else None
