@@ -129,16 +129,11 @@ def _dirlik_density(m0, m1, m2, m4):
     return D1, D2, D3, np.where(narrow, 1.0, Q), np.where(narrow, 1.0, R), m0 > 0
 
 
-def dirlik_range_moment(m0, m1, m2, m4, m: float, shift=0.0):
-    """E[(S + shift)^m] of the rainflow range S by Dirlik's density, for spectral moments
-    (arrays broadcast; Hz-based moments, any unit of the load). Closed form for shift = 0, else
-    a quadrature over the density. A zero spectrum gives shift^m."""
-    return _range_moments(*(np.asarray(v, dtype=float) for v in (m0, m1, m2, m4)), (float(m),),
-                          np.asarray(shift, dtype=float))[0]
-
-
 def _range_moments(m0, m1, m2, m4, exponents, shift=None) -> list:
-    """E[(S + shift)^m] for each m of ``exponents`` (one density, one quadrature grid)."""
+    """E[(S + shift)^m] of the rainflow range S by Dirlik's density, for each m of ``exponents``
+    (one density, one quadrature grid), from the spectral moments (arrays broadcast; Hz-based
+    moments, any unit of the load). Closed form for no shift, else a quadrature over the
+    density; a zero spectrum gives shift^m."""
     D1, D2, D3, Q, R, valid = _dirlik_density(m0, m1, m2, m4)
     scale = 2.0 * np.sqrt(m0)
     out = []

@@ -5,7 +5,6 @@ Zhai, Wang & Lin (2004) (per rail, per half sleeper); the flexible car body's be
 zeta_c, used only with ``Scenario(carbody="flexible")``) as documented at its fields. Every value can be overridden by its symbol::
 
     p = Parameters().replace(Km1=2e6, Cm2=500)
-    p = Parameters.from_overrides({"Km1": "2e6"})
 
 All values are SI. Validation refuses non-finite values, non-positive masses, inertias and
 lengths, negative stiffness and damping, and unknown symbols, naming the symbol.
@@ -17,7 +16,6 @@ import dataclasses
 import functools
 import math
 from dataclasses import fields, dataclass, field
-from typing import Mapping
 
 from ..util.errors import ParameterError
 
@@ -337,10 +335,6 @@ class Parameters:
                 object.__setattr__(new, k, v)
             return new
         return dataclasses.replace(self, **values)
-
-    @classmethod
-    def from_overrides(cls, overrides: Mapping[str, object] | None = None) -> "Parameters":
-        return cls().replace(**dict(overrides or {}))
 
     @classmethod
     def symbols(cls) -> list[str]:
