@@ -29,7 +29,7 @@ def _fake(calls):
 def cache(tmp_path, monkeypatch):
     """An empty cache folder, and a cheap stand-in for the impulse runs that counts calls."""
     monkeypatch.setenv("MBS_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(rc, "_MEMORY", type(rc._MEMORY)())
+    monkeypatch.setattr(rc, "_MEMORY", type(rc._MEMORY)(rc.MEMORY_ENTRIES))
     calls = []
     monkeypatch.setattr(rc, "_compute_receptance", _fake(calls))
     return tmp_path / "cache", calls
@@ -84,7 +84,7 @@ def test_receptance_key_holds_every_constant_and_the_version(cache, monkeypatch)
 
 def test_receptance_caches_are_bounded(cache, monkeypatch):
     folder, calls = cache
-    monkeypatch.setattr(rc, "MEMORY_ENTRIES", 3)
+    monkeypatch.setattr(rc._MEMORY, "maxsize", 3)
     for v in range(100, 160, 10):
         rc.track_receptance(Scenario(speed_kmh=float(v)), 600.0)
     assert len(rc._MEMORY) == 3

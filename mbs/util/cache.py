@@ -18,6 +18,7 @@ class BoundedCache:
         cache = BoundedCache(32)
         value = cache.get(key, lambda: expensive(key))
         rows = cache.get_for(lin, lambda: output_rows(lin))   # keyed on the object's identity
+        rows = cache.get_for(lin, lambda: output_rows(lin, p), key=geometry)   # and a value
     """
 
     def __init__(self, maxsize: int):
@@ -35,15 +36,19 @@ class BoundedCache:
         self.put(key, value)
         return value
 
-    def get_for(self, obj: Any, compute: Callable[[], Any]) -> Any:
-        """The value for ``obj`` itself (its identity, not its value): for unhashable objects."""
-        key = ("id", id(obj))
-        got = self._data.get(key)
-        if got is not None and got[0] is obj:
-            self._data.move_to_end(key)
+    def get_for(self, obj: Any, compute: Callable[[], Any], key: Hashable = None,
+                others: tuple = ()) -> Any:
+        """The value for ``obj`` itself (its identity, not its value), for unhashable objects;
+        with ``key`` (compared by value) and ``others`` (more objects, by identity too) part of
+        what the value is for. The entry keeps ``obj`` and ``others`` alive."""
+        objs = (obj,) + tuple(others)
+        full = ("id", tuple(id(o) for o in objs), key)
+        got = self._data.get(full)
+        if got is not None and all(a is b for a, b in zip(got[0], objs)):
+            self._data.move_to_end(full)
             return got[1]
         value = compute()
-        self.put(key, (obj, value))
+        self.put(full, (objs, value))
         return value
 
     def put(self, key: Hashable, value: Any) -> None:

@@ -7,6 +7,7 @@ import numpy as np
 
 from ...excitation import irregularity
 from ...analysis import motor_health
+from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...physics.parameters import plausibility_warnings
 from ...physics.scenario import Scenario
@@ -183,7 +184,7 @@ def _design_values(sc: Scenario, designs, symbols):
     return symbols, values
 
 
-_VEHICLES: dict = {}
+_VEHICLES = BoundedCache(16)
 
 
 def _vehicle_of(sc: Scenario, symbols: tuple):
@@ -193,34 +194,26 @@ def _vehicle_of(sc: Scenario, symbols: tuple):
     p = sc.params
     key = (other_values(p, symbols), sc.motor, symbols,
            sc.bending_modes, sc.motor_rotor)
-    lin = _VEHICLES.get(key)
-    if lin is None:
-        lin = _VEHICLES[key] = _linear_cached(p.replace(**{s: 0.0 for s in symbols}), sc.motor,
-                                              symbols, sc.bending_modes, sc.motor_rotor)
-        while len(_VEHICLES) > 16:
-            del _VEHICLES[next(iter(_VEHICLES))]
-    return lin
+    return _VEHICLES.get(key, lambda: _linear_cached(p.replace(**{s: 0.0 for s in symbols}),
+                                                     sc.motor, symbols, sc.bending_modes,
+                                                     sc.motor_rotor))
 
 
 def _metric_keys(sc: Scenario, lin):
     """({RMS / std key: output name}, {hanger DEL key: force name}, static sag keys) of ``sc`` on
     ``lin`` (kept per vehicle and its other parameters: the same for every design of a search).
     The DELs are Dirlik's on the force PSD, the sags statics (lever arms and K)."""
-    geometry = other_values(sc.params, lin.symbols)
-    got = _KEYS.get(id(lin))
-    if got is None or got[0] is not lin or got[1] != geometry:
+    def compute():
         key_of = lambda name: f"{name}_std" if name.endswith("_force") else f"{name}_rms"
         names = output_names(sc, lin)
         dels = {n + suffix: n for n in names if motor_health.is_hanger_force(n)
                 for suffix in motor_health.DEL_SUFFIX.values()}
         sag_keys = list(motor_health.static_sag(sc.params)) if dels else []
-        got = _KEYS[id(lin)] = (lin, geometry, ({key_of(n): n for n in names}, dels, sag_keys))
-        while len(_KEYS) > 32:
-            del _KEYS[next(iter(_KEYS))]
-    return got[2]
+        return {key_of(n): n for n in names}, dels, sag_keys
+    return _KEYS.get_for(lin, compute, key=other_values(sc.params, lin.symbols))
 
 
-_KEYS: dict = {}
+_KEYS = BoundedCache(32)
 
 
 def evaluate_batch(sc: Scenario, designs, symbols: tuple | None = None, keys=None,

@@ -10,6 +10,7 @@ import numpy as np
 from ...analysis import motor_health, outputs, rotor_health
 from ...physics.scenario import Scenario
 from ...physics.parameters import Parameters
+from ...util.cache import BoundedCache
 from ...physics.vehicle import COORDS, build_vehicle, symmetry_basis
 
 
@@ -88,7 +89,7 @@ def linear_vehicle(p: Parameters, motor: str, symbols: tuple, carbody_modes: int
 
 
 
-_OTHERS: list = [None, None, None]
+_OTHERS = BoundedCache(1)
 
 
 def other_values(p: Parameters, symbols: tuple) -> tuple:
@@ -96,31 +97,25 @@ def other_values(p: Parameters, symbols: tuple) -> tuple:
     a design search over ``symbols`` shares between designs (the vehicle, its outputs, its
     keys). The last answer is kept, by identity of ``p`` (held alive), as three lookups per
     evaluation ask for it."""
-    if _OTHERS[0] is p and _OTHERS[1] == symbols:
-        return _OTHERS[2]
-    rest = tuple(v for k, v in p.__dict__.items() if k not in symbols)
-    _OTHERS[:] = [p, symbols, rest]
-    return rest
+    return _OTHERS.get_for(p, lambda: tuple(v for k, v in p.__dict__.items() if k not in symbols),
+                           key=symbols)
 
 
-_MASS_BLOCKS: dict = {}
+_MASS_BLOCKS = BoundedCache(32)
 
 
 def _mass_blocks(M: np.ndarray, symmetry) -> list:
     """[(Q_b^T M Q_b, its inverse)] of the symmetry's blocks: the same for every design of a
     vehicle, so kept (by identity of M and the basis, which the entry holds alive)."""
-    got = _MASS_BLOCKS.get((id(M), id(symmetry)))
-    if got is None or got[0] is not M or got[1] is not symmetry:
+    def compute():
         Q, n_plus = symmetry
         out = []
         for B in (Q[:, :n_plus], Q[:, n_plus:]):
             if B.shape[1]:
                 Mb = B.T @ M @ B
                 out.append((Mb, np.linalg.inv(Mb)))
-        if len(_MASS_BLOCKS) > 32:
-            _MASS_BLOCKS.clear()
-        got = _MASS_BLOCKS[(id(M), id(symmetry))] = (M, symmetry, out)
-    return got[2]
+        return out
+    return _MASS_BLOCKS.get_for(M, compute, others=(symmetry,))
 
 
 def _modal(Kp: np.ndarray, C: np.ndarray, M: np.ndarray, symmetry=None, Minv=None):

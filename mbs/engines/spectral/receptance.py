@@ -6,13 +6,13 @@ import hashlib
 import json
 import math
 import os
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numba
 import numpy as np
 
+from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...util.kernel_cache import cache_root, kernel_key, package_version
 from ...physics.scenario import Scenario, scenario_track, wheel_schedule
@@ -193,16 +193,10 @@ def _key_text(sc: Scenario, omega_max: float) -> str:
     if sc.track == "slab":
         short += (tuple(getattr(p, s) for s in SLAB_SYMBOLS), int(sc.slab_modes_resolved),
                   sc.slab_base)
-    key = _KEY_TEXT.get(short)
-    if key is None:
-        key = json.dumps(_receptance_key(sc, omega_max), sort_keys=True)
-        if len(_KEY_TEXT) > 256:
-            _KEY_TEXT.clear()
-        _KEY_TEXT[short] = key
-    return key
+    return _KEY_TEXT.get(short, lambda: json.dumps(_receptance_key(sc, omega_max), sort_keys=True))
 
 
-_KEY_TEXT: dict = {}
+_KEY_TEXT = BoundedCache(256)
 
 
 MEMORY_ENTRIES = 16          # receptances kept in memory (least recently used go first; ~1 MB each)
@@ -224,7 +218,7 @@ def _disk_limit() -> int:
 
 
 DISK_LIMIT_BYTES = _disk_limit()
-_MEMORY: OrderedDict = OrderedDict()   # receptances of this process, by key, in order of use
+_MEMORY = BoundedCache(MEMORY_ENTRIES)   # receptances of this process, by key
 
 
 def _checksum(*arrays) -> str:
@@ -256,10 +250,13 @@ def _save(path: Path, key: str, rec: Receptance) -> None:
 
 
 def _receptance_cached(key: str, sc: Scenario, omega_max: float) -> Receptance:
+    """The receptance of ``key``: kept in memory, else read from the cache folder, else
+    computed (and stored there)."""
+    return _MEMORY.get(key, lambda: _receptance_stored(key, sc, omega_max))
+
+
+def _receptance_stored(key: str, sc: Scenario, omega_max: float) -> Receptance:
     from ...util.fileio import read_or_none, warn_once
-    if key in _MEMORY:
-        _MEMORY.move_to_end(key)
-        return _MEMORY[key]
     path = cache_dir() / f"receptance-{hashlib.sha1(key.encode()).hexdigest()[:16]}.npz"
     rec = read_or_none(path, lambda p: _load(p, key), "receptance cache file")
     if rec is not None:
@@ -275,9 +272,6 @@ def _receptance_cached(key: str, sc: Scenario, omega_max: float) -> Receptance:
         except OSError as exc:
             warn_once(f"the receptance cache {cache_dir()} is not writable ({exc}); receptances "
                       "are kept in memory only and rebuilt by every process", key="cache-readonly")
-    _MEMORY[key] = rec
-    while len(_MEMORY) > MEMORY_ENTRIES:
-        _MEMORY.popitem(last=False)
     return rec
 
 
@@ -294,7 +288,7 @@ def cache_info() -> dict:
     sizes = [f.stat().st_size for f in files if f.exists()]
     return {"folder": str(cache_dir()), "files": len(files), "bytes": int(sum(sizes)),
             "limit_bytes": DISK_LIMIT_BYTES, "memory_entries": len(_MEMORY),
-            "memory_limit": MEMORY_ENTRIES}
+            "memory_limit": _MEMORY.maxsize}
 
 
 def clear_cache() -> int:

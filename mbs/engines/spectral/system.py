@@ -8,6 +8,7 @@ import numpy as np
 from ...physics import contact
 from ...analysis import motor_health
 from ...physics.contact import solve_small
+from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...physics.scenario import Scenario, wheel_offsets
 from .inputs import _band, _check_stationary, frequency_grid, input_psd, polygon_inputs
@@ -132,15 +133,10 @@ def _modal_transfer(w, lam, modes, offs, AB, beta, U, CV, acc, zv, kH, R, r_step
 
 def _modal_blocks_cached(lin: LinearVehicle):
     """modal_blocks(lin), kept per (frozen, cached) LinearVehicle."""
-    got = _BLOCKS.get(id(lin))
-    if got is None or got[0] is not lin:
-        got = _BLOCKS[id(lin)] = (lin, modal_blocks(lin))
-        while len(_BLOCKS) > 32:
-            del _BLOCKS[next(iter(_BLOCKS))]
-    return got[1]
+    return _BLOCKS.get_for(lin, lambda: modal_blocks(lin))
 
 
-_BLOCKS: dict = {}
+_BLOCKS = BoundedCache(32)
 
 
 def modal_blocks(lin: LinearVehicle):
@@ -174,15 +170,10 @@ def _rows_of(sc: Scenario, lin: LinearVehicle) -> dict:
     the suspension values do not change)."""
     p = sc.params
     geometry = tuple(v for k, v in p.__dict__.items() if k not in lin.symbols)
-    got = _ROWS.get(id(lin))
-    if got is None or got[0] is not lin or got[1] != geometry:
-        got = _ROWS[id(lin)] = (lin, geometry, output_rows(p, lin.coords))
-        while len(_ROWS) > 32:
-            del _ROWS[next(iter(_ROWS))]
-    return got[2]
+    return _ROWS.get_for(lin, lambda: output_rows(p, lin.coords), key=geometry)
 
 
-_ROWS: dict = {}
+_ROWS = BoundedCache(32)
 
 
 def _output_map(sc: Scenario, lin: LinearVehicle, outputs=None):
@@ -190,13 +181,16 @@ def _output_map(sc: Scenario, lin: LinearVehicle, outputs=None):
     suspension connectors' elongations (times k + i w c for the forces, LinearSystem) and the
     hanger travels, only those in ``outputs`` if given; kept per vehicle, geometry and outputs
     (the same for every design of a search)."""
-    p = sc.params
-    key = (id(lin), other_values(p, lin.symbols),
-           None if outputs is None else frozenset(outputs))
-    got = _OUTPUTS.get(key)
-    if got is not None and got[0] is lin:
-        names, Cout, is_acc = got[1]
-        return list(names), Cout, is_acc
+    key = (other_values(sc.params, lin.symbols), None if outputs is None else frozenset(outputs))
+    names, Cout, is_acc = _OUTPUTS.get_for(lin, lambda: _new_output_map(sc, lin, outputs), key=key)
+    return list(names), Cout, is_acc
+
+
+_OUTPUTS = BoundedCache(64)
+
+
+def _new_output_map(sc: Scenario, lin: LinearVehicle, outputs):
+    """_output_map, built."""
     rows = _rows_of(sc, lin)
     forces = [(name, w) for name, w, *_ in lin.forces]
     # the relative displacement across each hanger: the force's elongation, without k + iwc
@@ -212,13 +206,7 @@ def _output_map(sc: Scenario, lin: LinearVehicle, outputs=None):
     is_acc = np.array([rows[k][1] == 2 for k in rows] + [False] * (len(forces) + len(travels)),
                       dtype=bool)
     Cout.flags.writeable = is_acc.flags.writeable = False       # shared between systems
-    _OUTPUTS[key] = (lin, (names, Cout, is_acc))
-    while len(_OUTPUTS) > 64:
-        del _OUTPUTS[next(iter(_OUTPUTS))]
-    return list(names), Cout, is_acc
-
-
-_OUTPUTS: dict = {}
+    return names, Cout, is_acc
 
 
 def output_names(sc: Scenario, lin: LinearVehicle) -> list[str]:
