@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from ...excitation import irregularity
-from ...analysis import motor_health
+from ...analysis import motor_health, outputs
 from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...physics.parameters import plausibility_warnings
@@ -204,12 +204,11 @@ def _metric_keys(sc: Scenario, lin):
     ``lin`` (kept per vehicle and its other parameters: the same for every design of a search).
     The DELs are Dirlik's on the force PSD, the sags statics (lever arms and K)."""
     def compute():
-        key_of = lambda name: f"{name}_std" if name.endswith("_force") else f"{name}_rms"
         names = output_names(sc, lin)
         dels = {n + suffix: n for n in names if motor_health.is_hanger_force(n)
                 for suffix in motor_health.DEL_SUFFIX.values()}
         sag_keys = list(motor_health.static_sag(sc.params)) if dels else []
-        return {key_of(n): n for n in names}, dels, sag_keys
+        return {outputs.spectral_key(n): n for n in names}, dels, sag_keys
     return _KEYS.get_for(lin, compute, key=other_values(sc.params, lin.symbols))
 
 
@@ -240,7 +239,7 @@ def evaluate_batch(sc: Scenario, designs, symbols: tuple | None = None, keys=Non
     from ...util.compile_notice import compile_notice
     symbols, values = _design_values(sc, designs, symbols)
     lin = _vehicle_of(sc, tuple(symbols))
-    key_of = lambda name: f"{name}_std" if name.endswith("_force") else f"{name}_rms"
+    key_of = outputs.spectral_key
     known, dels, sag_keys = _metric_keys(sc, lin)
     outputs = None
     if keys is not None:
