@@ -6,7 +6,8 @@ import time
 import numpy as np
 
 from ...excitation import irregularity
-from ...analysis import motor_health, outputs
+from ...analysis import motor_health
+from ...analysis.outputs import spectral_key
 from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...physics.parameters import plausibility_warnings
@@ -208,7 +209,7 @@ def _metric_keys(sc: Scenario, lin):
         dels = {n + suffix: n for n in names if motor_health.is_hanger_force(n)
                 for suffix in motor_health.DEL_SUFFIX.values()}
         sag_keys = list(motor_health.static_sag(sc.params)) if dels else []
-        return {outputs.spectral_key(n): n for n in names}, dels, sag_keys
+        return {spectral_key(n): n for n in names}, dels, sag_keys
     return _KEYS.get_for(lin, compute, key=other_values(sc.params, lin.symbols))
 
 
@@ -239,7 +240,7 @@ def evaluate_batch(sc: Scenario, designs, symbols: tuple | None = None, keys=Non
     from ...util.compile_notice import compile_notice
     symbols, values = _design_values(sc, designs, symbols)
     lin = _vehicle_of(sc, tuple(symbols))
-    key_of = outputs.spectral_key
+    key_of = spectral_key
     known, dels, sag_keys = _metric_keys(sc, lin)
     outputs = None
     if keys is not None:
