@@ -31,6 +31,7 @@ _KINDS = {
     "stiffness": (0.0, True),
     "damping": (0.0, True),
     "modulus": (0.0, False),
+    "area": (0.0, False),
     "eccentricity": (0.0, True),
     "rigidity": (0.0, False),
     "ratio": (0.0, True),
@@ -221,6 +222,25 @@ class Parameters:
                convention=PER_RAIL_SEAT, source=ZHAI_2004)
     Cf: float = _p(3.115e4, "N s/m", "damping", "subgrade damping",
                convention=PER_RAIL_SEAT, source=ZHAI_2004)
+    # --- the rail's Timoshenko beam and damping (both tracks; mbs/physics/rail.py, docs/rail.md) ---
+    # Used only with Scenario(rail="timoshenko") (Gr, kappa_r, Ar) and by either rail (eta_r).
+    # Gr = E / 2.6 = E / (2 (1 + nu)) with nu = 0.3 for rail steel; Ar the 60 kg/m rail's section
+    # (CHN60, GB 2585: 77.45 cm^2; with mr = 60.64 kg/m it gives rho = 7830 kg/m^3 and the rotary
+    # inertia rho Iy = mr Iy / Ar); kappa_r = 0.4, the vertical shear coefficient of a flat-bottom
+    # rail (0.39-0.40 in the literature: Grassie, Gregory, Harrison & Johnson 1982, J. Mech. Eng.
+    # Sci. 24: 77-90, and Thompson 2009, Railway Noise and Vibration, Elsevier, ch. 3; cited from
+    # memory, not checked against the originals). eta_r = 0 keeps the undamped rail of the paper
+    # (Eq. 19 has no rail damping); 0.02 is the value the code-to-code check of docs/rail.md used,
+    # in the 0.01-0.02 range quoted for rail steel with its fastenings (same sources).
+    Gr: float = _p(2.059e11 / 2.6, "Pa", "modulus", "rail shear modulus (Timoshenko rail)",
+                   convention=PER_RAIL, source="E / 2.6 (Poisson's ratio 0.3; comment above)")
+    kappa_r: float = _p(0.4, "-", "ratio", "rail shear coefficient (Timoshenko rail)",
+                        convention=GEOMETRY, source="0.39-0.40, Grassie et al. 1982 (comment above)")
+    Ar: float = _p(77.45e-4, "m^2", "area", "rail cross-section area (Timoshenko rail)",
+                   convention=PER_RAIL, source="CHN60 rail, GB 2585 (comment above)")
+    eta_r: float = _p(0.0, "-", "ratio", "rail loss factor (modal damping eta_r m_k w_k)",
+                      convention=GEOMETRY, source="0: the paper's undamped rail; 0.02 typical "
+                      "(comment above)")
 
     # --- slab track (used with Scenario(track="slab"); see mbs/physics/slab.py, docs/slab.md) ---
     # CRTS II slab track of Shock and Vibration 2019, article 1212069 ("A two-step composite time

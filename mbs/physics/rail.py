@@ -1,10 +1,76 @@
-"""The modal rail: a simply supported Euler beam of length L in mass-normalised sine modes
+"""The modal rail: a simply supported beam of length L in the sine modes
 Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L). Its mode shapes, shared by the track window
-(``mbs.physics.track``), its block-diagonal basis (``mbs.physics.track_basis``) and the engines."""
+(``mbs.physics.track``), its block-diagonal basis (``mbs.physics.track_basis``) and the engines,
+and its modal mass, stiffness and damping (``rail_modal``), shared by the ballasted and slab windows.
+
+Two beam theories (``Scenario(rail=...)``, docs/rail.md):
+
+* ``"euler-bernoulli"`` (default): modal mass 1, modal stiffness E Iy / mr a_k^4, a_k = k pi / L.
+* ``"timoshenko"``: shear (kappa_r Gr Ar) and rotary inertia (rho Iy = mr Iy / Ar per metre). On
+  simple supports w = W sin(a x), psi = Psi cos(a x) is exact, and each wavenumber a has two
+  branches, from det(K2 - w^2 M2) = 0 with
+  M2 = diag(mr, rho Iy), K2 = [[kGA a^2, -kGA a], [-kGA a, kGA + E Iy a^2]]
+  (ODEs of mr w'' .. = kGA (w'' - psi')', rho Iy psi'' .. = E Iy psi'' + kGA (w' - psi)).
+  Stated reduction: the model keeps the lower (bending) branch of each sine mode, one coordinate
+  per mode as for Euler-Bernoulli, with its exact frequency w_1(a) and its exact modal mass
+  m_k = 1 + (rho Iy / mr) r_k^2 (r_k = Psi / W of the branch, the rotation following the
+  deflection in that ratio); the upper (thickness-shear) branch, which cuts on at
+  sqrt(kGA / rho Iy) / 2 pi = 5.0 kHz for the 60 kg/m rail, is dropped. Below its cut-on the
+  dropped branch adds only a quasi-static flexibility (docs/rail.md quantifies it).
+
+Rail damping (both theories): a loss factor eta_r as modal viscous damping c_k = eta_r m_k w_k,
+which equals the hysteretic eta_r K_k at the mode's own frequency (eta_r = 0: the undamped rail).
+"""
 from __future__ import annotations
 
 import numba
 import numpy as np
+
+from ..util.checks import choice
+from ..util.errors import ParameterError
+
+RAIL_OPTIONS = ("euler-bernoulli", "timoshenko")
+DEFAULT_RAIL = "euler-bernoulli"
+# The parameters the rail's modes depend on beyond E, Iy, mr (appended to the windows' symbols).
+RAIL_SYMBOLS = ("Gr", "kappa_r", "Ar", "eta_r")
+
+
+def timoshenko_branches(p, a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The simply supported Timoshenko beam's two branches at wavenumbers a (1/m):
+    (w_1^2, w_2^2, r_1) with w_1 < w_2 (rad^2/s^2) and r_1 = Psi / W of the lower branch (1/m)."""
+    a = np.asarray(a, dtype=float)
+    if not p.kappa_r > 0.0:
+        raise ParameterError(f"kappa_r (rail shear coefficient) must be > 0 for the Timoshenko "
+                             f"rail, got {p.kappa_r}")
+    kGA = p.kappa_r * p.Gr * p.Ar
+    EI = p.E * p.Iy
+    rI = p.mr * p.Iy / p.Ar                     # rotary inertia per metre, rho Iy (kg m)
+    # mr rI w^4 - (mr (kGA + EI a^2) + rI kGA a^2) w^2 + kGA EI a^4 = 0
+    qa = p.mr * rI
+    qb = p.mr * (kGA + EI * a**2) + rI * kGA * a**2
+    qc = kGA * EI * a**4
+    root = np.sqrt(qb**2 - 4.0 * qa * qc)
+    w1 = 2.0 * qc / (qb + root)                 # the small root without cancellation
+    w2 = (qb + root) / (2.0 * qa)
+    r1 = (kGA * a**2 - p.mr * w1) / (kGA * a)
+    return w1, w2, r1
+
+
+def rail_modal(p, rail: str, NM: int, L: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Modal mass (-), stiffness (1/s^2) and damping (1/s) of the rail's NM sine modes over the
+    window L (m), in the coordinates q_k of Z_k = sqrt(2 / (mr L)) sin(k pi x / L) (so that
+    Euler-Bernoulli's modal mass is 1); ``p`` the Parameters, ``rail`` one of RAIL_OPTIONS."""
+    choice("rail", rail, RAIL_OPTIONS)
+    a = np.arange(1, int(NM) + 1) * np.pi / L
+    if rail == "euler-bernoulli":
+        mass = np.ones(a.size)
+        omega2 = p.E * p.Iy / p.mr * a**4
+    else:
+        omega2, _, r1 = timoshenko_branches(p, a)
+        mass = 1.0 + p.Iy / p.Ar * r1**2        # (rho Iy / mr) r^2, rho Iy / mr = Iy / Ar
+    stiffness = mass * omega2
+    damping = p.eta_r * mass * np.sqrt(omega2)
+    return mass, stiffness, damping
 
 
 @numba.njit(cache=True)
@@ -62,6 +128,13 @@ class ModalRailWindow:
         Z = np.empty((x.size, self.NM))
         rail_modes(x, self.L, self.mode_scale, Z, np.arange(self.NM))
         return Z
+
+    def receptance_at_rest(self, x, f) -> np.ndarray:
+        """Rail receptance (m/N) of the window standing still, H[k, i, j]: the rail deflection at
+        x_i (m) per unit harmonic force at x_j at frequency f_k (Hz)
+        (``mbs.physics.track_receptance``)."""
+        from .track_receptance import receptance_at_rest
+        return receptance_at_rest(self, x, f)
 
     def rail_deflection(self, q: np.ndarray, x) -> np.ndarray:
         """Rail deflection (m) at window positions x for the window state q (rail modes first)."""

@@ -22,6 +22,7 @@ from ..excitation import defects, irregularity
 from ..util.checks import choice, in_range
 from ..util.errors import ParameterError
 from .parameters import Parameters
+from .rail import DEFAULT_RAIL, RAIL_OPTIONS
 from .slab import DEFAULT_SLAB_BAYS, DEFAULT_SLAB_MODES_PER_BAY, SLAB_BASES, SlabWindow, slab_window
 from .track import TRACK_OPTIONS, TrackWindow, track_window
 from .vehicle import (MOTOR_OPTIONS, ROTOR_OPTIONS, VehicleModel, build_vehicle,
@@ -57,6 +58,8 @@ class Scenario:
     ``motor_rotor="separate"`` gives each motor a rotor body on its bearings, with the drive
     coupling and the unbalanced magnetic pull (mbs.physics.vehicle, docs/motor-rotor.md); the
     default ``"lumped"`` is the paper's rotor, part of the wheelset mass.
+    ``rail`` the rail's beam theory on either track (mbs.physics.rail): ``"euler-bernoulli"``
+    (default, the paper's Eq. 19) or ``"timoshenko"`` (shear and rotary inertia; docs/rail.md).
     """
     params: Parameters = field(default_factory=Parameters)
     speed_kmh: float = 250.0
@@ -87,6 +90,7 @@ class Scenario:
     profile_start: float | None = None
     profile_filter: bool | None = None
     motor_rotor: str = "lumped"
+    rail: str = DEFAULT_RAIL
 
     def __post_init__(self):
         in_range("speed_kmh", self.speed_kmh, 0.0, 600.0)
@@ -97,6 +101,7 @@ class Scenario:
         choice("motor", self.motor, MOTOR_OPTIONS)
         choice("motor_rotor", self.motor_rotor, ROTOR_OPTIONS)
         choice("tread", self.tread, contact.TREADS)
+        choice("rail", self.rail, RAIL_OPTIONS)
         carbody_bending_modes(self.carbody, self.carbody_modes)
         if self.irregularity is not None:
             choice("irregularity", self.irregularity, irregularity.IRREGULARITY_OPTIONS)
@@ -286,6 +291,8 @@ class Scenario:
                 refuse("n_modes", "the rigid track has no rail modes")
             if self.n_sleepers not in (None, DEFAULT_SLEEPERS):
                 refuse("n_sleepers", "the rigid track has no sleepers")
+            if self.rail != DEFAULT_RAIL:
+                refuse("rail", "the rigid track has no rail beam")
         if self.profile is not None and self.seed != 0:
             refuse("seed", "a measured profile replaces the random one, so no realisation is drawn")
         if self.profile is None and self.profile_start is not None:
@@ -342,7 +349,7 @@ class Scenario:
             d["profile_summary"] = measured.describe(self.placed_profile(), self.wavelengths,
                                                      -self.span, self.speed * self.duration)
         if self.track == "rigid":
-            d.update(n_sleepers=None, n_modes=None)
+            d.update(n_sleepers=None, n_modes=None, rail=None)
         if self.track == "slab":
             d.update(slab_modes=self.slab_modes_resolved)
         else:
@@ -435,10 +442,10 @@ def wheel_schedule(sc: Scenario, track: TrackWindow, t: np.ndarray):
 def scenario_track(sc: Scenario) -> TrackWindow | SlabWindow | None:
     """The track window a scenario runs on (None: the rigid track)."""
     if sc.track == "ballasted":
-        return track_window(sc.params, sc.n_sleepers, sc.modes)
+        return track_window(sc.params, sc.n_sleepers, sc.modes, sc.rail)
     if sc.track == "slab":
         return slab_window(sc.params, sc.n_sleepers, sc.modes, sc.slab_modes_resolved,
-                           sc.slab_base)
+                           sc.slab_base, sc.rail)
     return None
 
 

@@ -4,7 +4,8 @@ continuous slab beam on a CA-mortar layer, on a rigid base or on an elastic base
 Per rail (``mbs.physics.parameters``, CRTS II defaults; ``docs/slab.md``):
 
 * rail: the modal rail of ``mbs.physics.rail`` (E Iy, mr), simply supported over the window L = N lfs,
-  modes Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L), k = 1..NM;
+  modes Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L), k = 1..NM; an Euler beam, or a Timoshenko beam
+  (``rail="timoshenko"``), its modal mass, stiffness and damping from ``rail_modal``;
 * fastener i at x_i = (i + 1/2) lfs: spring Kfs and damper Cfs between rail and slab;
 * slab: an Euler-Bernoulli beam (EIs, ms) over the same window, modes
   Y_p(x) = sqrt(2 / (ms L)) sin(p pi x / L), p = 1..NS;
@@ -13,7 +14,8 @@ Per rail (``mbs.physics.parameters``, CRTS II defaults; ``docs/slab.md``):
   B_p = sqrt(2 / (mb L)) sin(p pi x / L) on a continuous subgrade Ksg, Csg.
 
 Coordinates: [q_1..q_NM (rail), s_1..s_NS (slab), (b_1..b_NS (base))], modal, z down, measured
-from the unloaded track. Mass matrix identity (every layer mass-normalised).
+from the unloaded track. Mass matrix identity (every layer mass-normalised), except the
+Timoshenko rail's modal masses (``mbs.physics.rail.rail_modal``).
 
 Structure. The continuous layers are diagonal in the sine modes (slab mode p meets base mode p
 only). The fasteners are discrete: at the fasteners, rail mode k reads (-1)^m times DST-II column
@@ -37,7 +39,7 @@ import numpy as np
 
 from ..util.errors import ParameterError
 from .parameters import Parameters
-from .rail import ModalRailWindow, rail_modes, rail_modes_at_sleepers
+from .rail import DEFAULT_RAIL, RAIL_SYMBOLS, ModalRailWindow, rail_modal, rail_modes, rail_modes_at_sleepers
 from .track import _shift_matrix
 from .track_basis import TrackBasis, block_of_mode, dst2_matrix, shift_structured
 
@@ -65,6 +67,7 @@ class SlabWindow(ModalRailWindow):
     S: np.ndarray           # (NM, NM) rail modal projection for a shift by lfs
     S_slab: np.ndarray      # (NS, NS) the same for the slab and base modes
     params: Parameters
+    rail: str = DEFAULT_RAIL  # beam theory of the rail (mbs.physics.rail.RAIL_OPTIONS)
 
     @functools.cached_property
     def basis(self) -> "SlabBasis":
@@ -98,24 +101,9 @@ class SlabWindow(ModalRailWindow):
     def receptance_at_rest(self, x, f) -> np.ndarray:
         """Rail receptance (m/N) of the window standing still, H[k, i, j]: the rail deflection at
         x_i (m) per unit harmonic force at x_j at frequency f_k (Hz), by block solves of
-        K + i w C - w^2 M (the blocks are uncoupled, so this costs O(N) per frequency)."""
-        b = self.basis
-        Z = np.zeros((len(np.atleast_1d(x)), self.n))
-        Z[:, :self.NM] = self.modes_at(x)
-        nb, bm = b.idx.shape
-        live = np.arange(bm)[None, :] < b.size[:, None]          # (nb, bm): padding is False
-        Zb = np.where(live[:, None, :], Z[:, np.maximum(b.idx, 0)].transpose(1, 0, 2), 0.0)
-        eye = np.broadcast_to(np.eye(bm), (nb, bm, bm))
-        pad = eye * ~live[:, :, None]                 # unit diagonal on the padding: solvable
-        M = eye * live[:, :, None]                    # mass-normalised modes
-        f = np.atleast_1d(np.asarray(f, dtype=float))
-        H = np.empty((f.size, Z.shape[0], Z.shape[0]), dtype=complex)
-        for k, fk in enumerate(f):
-            om = 2 * np.pi * fk
-            X = np.linalg.solve(b.K_blocks + 1j * om * b.C_blocks - om**2 * M + pad,
-                                Zb.transpose(0, 2, 1).astype(complex))
-            H[k] = np.einsum("bim,bmj->ij", Zb, X)
-        return H
+        K + i w C - w^2 M (``mbs.physics.track_receptance``; O(N) per frequency)."""
+        from .track_receptance import receptance_at_rest
+        return receptance_at_rest(self, x, f)
 
     def shift(self, state: np.ndarray) -> np.ndarray:
         """The window state (coordinates, velocities or accelerations) after moving by lfs."""
@@ -130,23 +118,24 @@ class SlabWindow(ModalRailWindow):
 
 # The parameters a slab window depends on.
 SLAB_SYMBOLS = ("E", "Iy", "mr", "lfs", "Kfs", "Cfs", "EIs", "ms", "Kca", "Cca",
-                "EIb", "mb", "Ksg", "Csg")
+                "EIb", "mb", "Ksg", "Csg") + RAIL_SYMBOLS
 
 
 def slab_window(p: Parameters, n_bays: int, n_modes: int, n_slab_modes: int,
-                base: str = "rigid") -> SlabWindow:
+                base: str = "rigid", rail: str = DEFAULT_RAIL) -> SlabWindow:
     """The window for these slab track parameters, shared between runs (with its basis)."""
     key = tuple(getattr(p, s) for s in SLAB_SYMBOLS)
-    return _cached(key, int(n_bays), int(n_modes), int(n_slab_modes), base)
+    return _cached(key, int(n_bays), int(n_modes), int(n_slab_modes), base, rail)
 
 
 @functools.lru_cache(maxsize=16)
-def _cached(key: tuple, N: int, NM: int, NS: int, base: str) -> SlabWindow:
-    return build_slab(Parameters().replace(**dict(zip(SLAB_SYMBOLS, key))), N, NM, NS, base)
+def _cached(key: tuple, N: int, NM: int, NS: int, base: str, rail: str) -> SlabWindow:
+    return build_slab(Parameters().replace(**dict(zip(SLAB_SYMBOLS, key))), N, NM, NS, base,
+                      rail)
 
 
 def build_slab(p: Parameters, n_bays: int, n_modes: int, n_slab_modes: int,
-               base: str = "rigid") -> SlabWindow:
+               base: str = "rigid", rail: str = DEFAULT_RAIL) -> SlabWindow:
     N, NM, NS = int(n_bays), int(n_modes), int(n_slab_modes)
     if N < 2:
         raise ParameterError(f"n_sleepers (fastener bays of the slab window) must be at least 2, got {N}")
@@ -160,7 +149,6 @@ def build_slab(p: Parameters, n_bays: int, n_modes: int, n_slab_modes: int,
     L = N * p.lfs
     phi = rail_modes_at_sleepers(N, NM, p.lfs, p.mr)          # (N, NM) rail at the fasteners
     psi = rail_modes_at_sleepers(N, NS, p.lfs, p.ms)          # (N, NS) slab at the fasteners
-    k = np.arange(1, NM + 1) * np.pi / L
     kp = np.arange(1, NS + 1) * np.pi / L
     n = NM + NS * (2 if elastic else 1)
     r, s, b = slice(0, NM), slice(NM, NM + NS), slice(NM + NS, n)
@@ -176,15 +164,16 @@ def build_slab(p: Parameters, n_bays: int, n_modes: int, n_slab_modes: int,
             A[b, b] = np.diag(base_diag)
         return A
 
-    zero_r = np.zeros(NM)
-    K = assemble(p.Kfs, p.E * p.Iy / p.mr * k**4, p.EIs / p.ms * kp**4 + p.Kca / p.ms, p.Kca,
+    rail_mass, rail_k, rail_c = rail_modal(p, rail, NM, L)
+    K = assemble(p.Kfs, rail_k, p.EIs / p.ms * kp**4 + p.Kca / p.ms, p.Kca,
                  p.EIb / p.mb * kp**4 + (p.Kca + p.Ksg) / p.mb)
-    C = assemble(p.Cfs, zero_r, np.full(NS, p.Cca / p.ms), p.Cca,
+    C = assemble(p.Cfs, rail_c, np.full(NS, p.Cca / p.ms), p.Cca,
                  np.full(NS, (p.Cca + p.Csg) / p.mb))
     S = _shift_matrix(max(NM, NS), L, p.lfs)
-    return SlabWindow(N=N, NM=NM, NS=NS, ls=p.lfs, mr=p.mr, base=elastic, M=np.eye(n), C=C, K=K,
+    M = np.diag(np.concatenate([rail_mass, np.ones(n - NM)]))
+    return SlabWindow(N=N, NM=NM, NS=NS, ls=p.lfs, mr=p.mr, base=elastic, M=M, C=C, K=K,
                       S=np.ascontiguousarray(S[:NM, :NM]),
-                      S_slab=np.ascontiguousarray(S[:NS, :NS]), params=p)
+                      S_slab=np.ascontiguousarray(S[:NS, :NS]), params=p, rail=rail)
 
 
 @dataclass(frozen=True)
@@ -260,7 +249,7 @@ def build_slab_basis(w: SlabWindow) -> SlabBasis:
     jr, _ = block_of_mode(np.arange(1, NM + 1), N)
     coupling = rail_modes_at_sleepers(N, NM, w.ls, w.mr).T @ Psi
     a = np.where(jr > 0, coupling[np.arange(NM), np.maximum(jr, 1) - 1], 0.0)
-    return SlabBasis(N=NS, NM=NM, Psi=np.eye(NS), mass=np.ones(w.n), idx=idx, size=size,
+    return SlabBasis(N=NS, NM=NM, Psi=np.eye(NS), mass=np.diag(w.M).copy(), idx=idx, size=size,
                      nrail=nrail, pad_weight=a, pad_k=p.Kfs, pad_c=p.Cfs, K_blocks=Kb,
                      C_blocks=Cb, U=np.zeros((w.n, 2)), kw=0.0, cw=0.0, S_rail=w.S,
                      S_slab=w.S_slab, NB=NS if w.base else 0)

@@ -1,8 +1,10 @@
 """Ballasted track as a window that travels with the vehicle (modal rail, sleepers, ballast).
 
-The rail is a simply supported Euler beam of length L = N * ls in NM mass-normalised modes
-Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L) (x from the window's rear end), so its modal mass is 1
-and its modal stiffness E Iy / mr (k pi / L)^4 (Eq. 19). Sleeper i (half sleeper, mass Ms) sits at
+The rail is a simply supported beam of length L = N * ls in NM modes
+Z_k(x) = sqrt(2 / (mr L)) sin(k pi x / L) (x from the window's rear end): as an Euler beam its
+modal mass is 1 and its modal stiffness E Iy / mr (k pi / L)^4 (Eq. 19); as a Timoshenko beam
+(``rail="timoshenko"``) mass, stiffness and the optional rail damping are those of
+``mbs.physics.rail.rail_modal``. Sleeper i (half sleeper, mass Ms) sits at
 x_i = (i + 1/2) ls under rail pad Kp/Cp; below it ballast block i (Mb) on ballast Kb/Cb, subgrade
 Kf/Cf, and shear springs Kw/Cw to the neighbouring blocks (Eqs. 20-21, with the blocks beyond
 the window ends taken as fixed, as Eq. 21 reads for i = 1 and i = N).
@@ -28,7 +30,8 @@ import numpy as np
 
 from ..util.errors import ParameterError
 from .parameters import Parameters
-from .rail import ModalRailWindow, rail_modes, rail_modes_at_sleepers  # noqa: F401  (re-exported)
+from .rail import (DEFAULT_RAIL, RAIL_SYMBOLS, ModalRailWindow, rail_modal,  # noqa: F401
+                   rail_modes, rail_modes_at_sleepers)                      # (re-exported)
 from .track_basis import TrackBasis, build_basis, shift_structured
 
 TRACK_OPTIONS = ("ballasted", "slab", "rigid")   # slab: mbs.physics.slab
@@ -45,6 +48,7 @@ class TrackWindow(ModalRailWindow):
     K: np.ndarray
     S: np.ndarray           # (NM, NM) rail modal projection for a shift by ls
     params: Parameters      # the track's are used (TRACK_SYMBOLS)
+    rail: str = DEFAULT_RAIL  # beam theory of the rail (mbs.physics.rail.RAIL_OPTIONS)
 
     @functools.cached_property
     def basis(self) -> TrackBasis:
@@ -76,22 +80,25 @@ class TrackWindow(ModalRailWindow):
 
 
 # The parameters a track window depends on (the vehicle's play no role).
-TRACK_SYMBOLS = ("E", "Iy", "mr", "ls", "Ms", "Mb", "Kp", "Cp", "Kb", "Cb", "Kw", "Cw", "Kf", "Cf")
+TRACK_SYMBOLS = ("E", "Iy", "mr", "ls", "Ms", "Mb", "Kp", "Cp", "Kb", "Cb", "Kw", "Cw", "Kf",
+                 "Cf") + RAIL_SYMBOLS
 
 
-def track_window(p: Parameters, n_sleepers: int, n_modes: int) -> TrackWindow:
+def track_window(p: Parameters, n_sleepers: int, n_modes: int,
+                 rail: str = DEFAULT_RAIL) -> TrackWindow:
     """The window for these track parameters, shared between runs (with its basis and
     inverses): a design search changes the vehicle, not the track."""
     key = tuple(getattr(p, s) for s in TRACK_SYMBOLS)
-    return _cached_window(key, int(n_sleepers), int(n_modes))
+    return _cached_window(key, int(n_sleepers), int(n_modes), rail)
 
 
 @functools.lru_cache(maxsize=16)
-def _cached_window(key: tuple, N: int, NM: int) -> TrackWindow:
-    return build_track(Parameters().replace(**dict(zip(TRACK_SYMBOLS, key))), N, NM)
+def _cached_window(key: tuple, N: int, NM: int, rail: str) -> TrackWindow:
+    return build_track(Parameters().replace(**dict(zip(TRACK_SYMBOLS, key))), N, NM, rail)
 
 
-def build_track(p: Parameters, n_sleepers: int, n_modes: int) -> TrackWindow:
+def build_track(p: Parameters, n_sleepers: int, n_modes: int,
+                rail: str = DEFAULT_RAIL) -> TrackWindow:
     N, NM = int(n_sleepers), int(n_modes)
     if N < 2:
         raise ParameterError(f"n_sleepers must be at least 2, got {N}")
@@ -99,9 +106,9 @@ def build_track(p: Parameters, n_sleepers: int, n_modes: int) -> TrackWindow:
         raise ParameterError(f"n_modes must be at least 1, got {NM}")
     L = N * p.ls
     n = NM + 2 * N
-    k = np.arange(1, NM + 1)
-    rail, sl, bal = slice(0, NM), slice(NM, NM + N), slice(NM + N, n)
-    M = np.diag(np.concatenate([np.ones(NM), np.full(N, p.Ms), np.full(N, p.Mb)]))
+    rail_mass, rail_k, rail_c = rail_modal(p, rail, NM, L)
+    r, sl, bal = slice(0, NM), slice(NM, NM + N), slice(NM + N, n)
+    M = np.diag(np.concatenate([rail_mass, np.full(N, p.Ms), np.full(N, p.Mb)]))
     phi = rail_modes_at_sleepers(N, NM, p.ls, p.mr)
     # The ballast shear chain with the end blocks' outer neighbours held fixed (Eq. 21 with
     # z_b0 = z_b(N+1) = 0): the Dirichlet second-difference matrix.
@@ -110,18 +117,18 @@ def build_track(p: Parameters, n_sleepers: int, n_modes: int) -> TrackWindow:
 
     def assemble(pad, ballast, subgrade, shear, rail_diag):
         A = np.zeros((n, n))
-        A[rail, rail] = np.diag(rail_diag) + pad * phi.T @ phi      # rail pads on the modes
-        A[rail, sl] = -pad * phi.T
-        A[sl, rail] = -pad * phi
+        A[r, r] = np.diag(rail_diag) + pad * phi.T @ phi      # rail pads on the modes
+        A[r, sl] = -pad * phi.T
+        A[sl, r] = -pad * phi
         A[sl, sl] = (pad + ballast) * eye
         A[sl, bal] = A[bal, sl] = -ballast * eye
         A[bal, bal] = (ballast + subgrade) * eye + shear * chain
         return A
 
-    K = assemble(p.Kp, p.Kb, p.Kf, p.Kw, p.E * p.Iy / p.mr * (k * np.pi / L) ** 4)
-    C = assemble(p.Cp, p.Cb, p.Cf, p.Cw, np.zeros(NM))
+    K = assemble(p.Kp, p.Kb, p.Kf, p.Kw, rail_k)
+    C = assemble(p.Cp, p.Cb, p.Cf, p.Cw, rail_c)
     return TrackWindow(N=N, NM=NM, ls=p.ls, mr=p.mr, M=M, C=C, K=K,
-                       S=_shift_matrix(NM, L, p.ls), params=p)
+                       S=_shift_matrix(NM, L, p.ls), params=p, rail=rail)
 
 
 def _shift_matrix(NM: int, L: float, d: float) -> np.ndarray:

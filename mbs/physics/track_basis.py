@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .rail import rail_modes_at_sleepers
+from .rail import rail_modal, rail_modes_at_sleepers
 
 # The inverse of one iteration matrix A = K + a0 M + a1 C = B - g U U^T (B block diagonal), in the
 # work layout of the compiled kernels (see TrackBasis.inverse for each field).
@@ -63,7 +63,8 @@ class TrackBasis:
     N: int
     NM: int
     Psi: np.ndarray          # (N, N) DST-II basis of sleeper and ballast states
-    mass: np.ndarray         # (n,) diagonal mass matrix in structured coordinates (kg, 1 for modes)
+    mass: np.ndarray         # (n,) diagonal mass matrix in structured coordinates (kg; modal
+                             # masses for the modes: 1 for the Euler rail, mbs.physics.rail.rail_modal)
     idx: np.ndarray          # (nb, bmax) structured coordinates of each block, -1 padded
     size: np.ndarray         # (nb,) block sizes
     nrail: np.ndarray        # (nb,) rail modes in each block (they come first in idx)
@@ -280,7 +281,7 @@ def build_basis(track) -> TrackBasis:
         idx[b, :len(ix)] = ix
 
     L = N * track.ls
-    omega2 = p.E * p.Iy / p.mr * (k * np.pi / L) ** 4
+    rail_mass, rail_k, rail_c = rail_modal(p, track.rail, NM, L)
     lam = 4.0 * np.sin(np.pi * np.arange(1, N + 1) / (2 * N)) ** 2
 
     def blocks_of(pad, ballast, subgrade, shear, rail_diag):
@@ -303,11 +304,11 @@ def build_basis(track) -> TrackBasis:
     U = np.zeros((NM + 2 * N, 2))
     U[NM + N:, 0] = Psi[0]
     U[NM + N:, 1] = Psi[-1]
-    mass = np.concatenate([np.ones(NM), np.full(N, p.Ms), np.full(N, p.Mb)])
+    mass = np.concatenate([rail_mass, np.full(N, p.Ms), np.full(N, p.Mb)])
     return TrackBasis(N=N, NM=NM, Psi=Psi, mass=mass, idx=idx, size=size, nrail=nrail,
                       pad_weight=a, pad_k=p.Kp, pad_c=p.Cp,
-                      K_blocks=blocks_of(p.Kp, p.Kb, p.Kf, p.Kw, omega2),
-                      C_blocks=blocks_of(p.Cp, p.Cb, p.Cf, p.Cw, np.zeros(NM)),
+                      K_blocks=blocks_of(p.Kp, p.Kb, p.Kf, p.Kw, rail_k),
+                      C_blocks=blocks_of(p.Cp, p.Cb, p.Cf, p.Cw, rail_c),
                       U=U, kw=p.Kw, cw=p.Cw, S_rail=track.S)
 
 

@@ -21,7 +21,7 @@ from ...physics.track import TRACK_SYMBOLS, rail_modes
 from ...physics.track_basis import apply_inverse, newmark_predict, shift_structured
 from ..newmark import newmark_constants, newmark_update
 
-RECEPTANCE_VERSION = 2      # part of the disk-cache key (with the constants, the package version and
+RECEPTANCE_VERSION = 3      # 3: the rail's beam theory (Scenario.rail) and RAIL_SYMBOLS in the key; part of the disk-cache key (with the constants, the package version and
                             # a digest of the code, see _receptance_key)
 RECEPTANCE_DT = 1e-4        # s, integration step of the track-only impulse runs
 RECEPTANCE_LENGTH = 0.5     # s of response recorded after each impulse
@@ -157,7 +157,7 @@ def _receptance_key(sc: Scenario, omega_max: float) -> dict:
             "code": _DIGEST[0],
             "speed_kmh": float(sc.speed_kmh),
             "track": {s: getattr(p, s) for s in TRACK_SYMBOLS}, "Lc": p.Lc, "Lt": p.Lt,
-            "n_sleepers": int(sc.n_sleepers), "n_modes": int(sc.modes),
+            "n_sleepers": int(sc.n_sleepers), "n_modes": int(sc.modes), "rail": sc.rail,
             "recycle_track": bool(sc.recycle_track), "dt": RECEPTANCE_DT,
             "length": RECEPTANCE_LENGTH, "positions": RECEPTANCE_POSITIONS,
             "resolution": RECEPTANCE_RESOLUTION, "newmark": [0.25, 0.5],
@@ -189,7 +189,8 @@ def _key_text(sc: Scenario, omega_max: float) -> str:
              RECEPTANCE_DT, RECEPTANCE_LENGTH, RECEPTANCE_POSITIONS, RECEPTANCE_RESOLUTION,
              sc.track, float(sc.speed_kmh),
              tuple(getattr(p, s) for s in TRACK_SYMBOLS),
-             p.Lc, p.Lt, int(sc.n_sleepers), int(sc.modes), bool(sc.recycle_track), omega_max)
+             p.Lc, p.Lt, int(sc.n_sleepers), int(sc.modes), bool(sc.recycle_track), omega_max,
+             sc.rail)
     if sc.track == "slab":
         short += (tuple(getattr(p, s) for s in SLAB_SYMBOLS), int(sc.slab_modes_resolved),
                   sc.slab_base)
