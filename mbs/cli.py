@@ -1,4 +1,4 @@
-"""Command line: ``python -m mbs simulate | modes | params | compare | irregularity | animate``
+"""Command line: ``python -m mbs simulate | modes | params | compare | irregularity | animate | receptance``
 (see ``--help`` of each)."""
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ from .physics.parameters import Parameters, parse_assignments
 from .simulation import DEFAULT_ENGINE, ENGINES, simulate
 from .physics.slab import SLAB_BASES
 from .physics.track import TRACK_OPTIONS
+from .physics.rail import DEFAULT_RAIL, RAIL_OPTIONS
 from .physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS, ROTOR_OPTIONS, carbody_bending_modes
 
 
@@ -31,6 +32,9 @@ _ROTOR_HELP = ("lumped: the paper's rotor, part of the wheelset mass Mw, with th
                "bearing Kmb; separate: each rotor a body (Mr, Jr) on two bearings (Kbr, Cbr at "
                "+-Lbr) in its stator, tied to its wheelset by the coupling (Kcp, Ccp), with the "
                "unbalanced magnetic pull of Rr, Lr, B0, g0 (docs/motor-rotor.md)")
+_RAIL_HELP = ("the rail's beam theory on the ballasted and slab track: euler-bernoulli (the "
+              "paper's) or timoshenko (shear Gr, kappa_r, Ar and rotary inertia; docs/rail.md); "
+              "its damping is the loss factor eta_r (--set eta_r=0.02)")
 _TREAD_HELP = ("wheel tread of the Hertz contact constant G: worn (G = 3.86e-8 R^-0.115) or "
                "conical (4.57e-8 R^-0.149), Zhai")
 
@@ -142,6 +146,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="Newmark beta of the time integration, default 0.25 (time-domain engines)")
     sim.add_argument("--gamma", type=float, default=None,
                      help="Newmark gamma of the time integration, default 0.5 (time-domain engines)")
+    sim.add_argument("--rail", choices=RAIL_OPTIONS, default=DEFAULT_RAIL,
+                     help=_RAIL_HELP)
     _add_set(sim)
     sim.add_argument("--output", metavar="FILE",
                      help="time histories (.npz or .csv; time 't' and every signal in SI units, "
@@ -247,6 +253,7 @@ def _parser() -> argparse.ArgumentParser:
     ca = sub.add_parser("cache", help="the spectral engine's receptance cache ($MBS_CACHE or "
                                       "~/.cache/mbs): show its size, or delete it", formatter_class=fmt)
     ca.add_argument("action", choices=("info", "clear"))
+    _add_receptance(sub, fmt)
     ap.subcommands = sub.choices        # name -> its parser (main's option suggestions)
     return ap
 
@@ -448,7 +455,7 @@ def _simulate(args) -> int:
                   newmark_gamma=0.5 if args.gamma is None else args.gamma,
                   carbody=args.carbody, carbody_modes=modes or 2,
                   irregularity_scale=1.0 if args.irregularity_scale is None else args.irregularity_scale,
-                  profile=args.profile, profile_start=args.profile_start,
+                  profile=args.profile, profile_start=args.profile_start, rail=args.rail,
                   rail_dips=tuple((*d, "cosine") for d in args.rail_dip)
                   + tuple((*d, "joint") for d in args.dipped_joint),
                   wheel_flats=tuple((_integer("--wheel-flat", "I", i), _float("--wheel-flat", l), "sharp")
@@ -605,6 +612,63 @@ def _cache(args) -> int:
     return 0
 
 
+def _add_receptance(sub, fmt) -> None:
+    """The `receptance` subcommand's options."""
+    re_ = sub.add_parser("receptance", help="the track's point receptance at rest (over a support "
+                                            "and at mid-span), with its resonances",
+                         formatter_class=fmt)
+    re_.add_argument("--track", choices=("ballasted", "slab"), default="ballasted")
+    re_.add_argument("--slab-base", choices=SLAB_BASES, default=None,
+                     help="slab track's base (--track slab only), default rigid")
+    re_.add_argument("--rail", choices=RAIL_OPTIONS, default=DEFAULT_RAIL, help=_RAIL_HELP)
+    re_.add_argument("--sleepers", type=int, default=None,
+                     help="bays of the window, default the track's (60 ballasted, 120/180 slab)")
+    re_.add_argument("--modes", type=int, default=None,
+                     help="rail modes of the window, default 3 per bay")
+    re_.add_argument("--freq", type=float, nargs=2, default=(10.0, 2000.0),
+                     metavar=("FMIN", "FMAX"), help="frequency band (Hz), log-spaced")
+    re_.add_argument("--n-freq", type=int, default=800, metavar="N",
+                     help="frequencies in the band")
+    re_.add_argument("--points", nargs="+", choices=("over-support", "mid-span"),
+                     default=["over-support", "mid-span"], help="where on the rail")
+    _add_set(re_)
+    re_.add_argument("--json", metavar="FILE",
+                     help="f (Hz) and per point magnitude (m/N) and phase (rad), resonances (Hz)")
+    re_.add_argument("--plot", metavar="FILE.png", help="magnitude and phase, resonances marked")
+
+
+def _receptance(args) -> int:
+    import os
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
+    inputs = {os.path.realpath(p) for p in args.params}
+    for option, path in (("--json", args.json), ("--plot", args.plot)):
+        if path and os.path.realpath(path) in inputs:
+            raise ParameterError(f"{option}: {path!r} is also a --params input; give the output "
+                                 "another name")
+    if args.slab_base is not None and args.track != "slab":
+        raise ParameterError(f"--slab-base: applies to --track slab only, not {args.track}; "
+                             "leave it out")
+    fmin, fmax = args.freq
+    if not (0.0 < fmin < fmax <= 20000.0):
+        raise ParameterError(f"--freq: need 0 < FMIN < FMAX <= 20000 Hz, got {fmin:g} {fmax:g}")
+    if not 2 <= args.n_freq <= 100000:
+        raise ParameterError(f"--n-freq must be in [2, 100000], got {args.n_freq}")
+    from .analysis.receptance import point_receptance
+    kw = {k: v for k, v in (("n_sleepers", args.sleepers), ("n_modes", args.modes)) if v is not None}
+    sc = Scenario(params=_params(args), track=args.track, slab_base=args.slab_base or "rigid",
+                  rail=args.rail, duration=0.01, **kw)
+    points = tuple(dict.fromkeys(p.replace("-", "_") for p in args.points))
+    rec = point_receptance(sc, np.geomspace(fmin, fmax, args.n_freq), points)
+    r = rec.resonances
+    print(f"{args.track} track, {args.rail} rail, eta_r = {sc.params.eta_r:g}: full-track "
+          f"resonance {r['full_track']:.1f} Hz, pinned-pinned {r['pinned_pinned']:.1f} Hz "
+          f"(one simply supported span: {r['span_simply_supported']:.1f} Hz)")
+    for w in rec.warnings:              # also in the JSON ("warnings", "outside_validity")
+        print(f"warning: {w}", file=sys.stderr)
+    writers = [(p, w) for p, w in ((args.json, rec.to_json), (args.plot, rec.plot)) if p]
+    return _write_all(writers)
+
+
 def _params_command(args) -> int:
     _check_output("--export", args.export, (".toml",))
     from .physics.paramfiles import export_toml, table
@@ -659,7 +723,7 @@ def main(argv=None) -> int:
     try:
         return {"simulate": _simulate, "modes": _modes, "irregularity": _irregularity,
                 "params": _params_command, "compare": _compare, "cache": _cache,
-                "animate": _animate}[args.command](args)
+                "animate": _animate, "receptance": _receptance}[args.command](args)
     except (ParameterError, SolverError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -474,9 +474,12 @@ def test_coarse_discretisation_warns_naming_outputs_and_what_to_use():
     (w,) = dw(Scenario(dt=0.008), "newmark")
     assert "dt = 0.008" in w and "motor pitch" in w
     assert dw(Scenario(dt=0.008), "spectral") == []      # no time step there
-    (w,) = dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),)), "newmark")
+    # on the Timoshenko rail: on the Euler rail a sharp flat also warns of the rail's band
+    # (tests/test_rail.py)
+    (w,) = dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),), rail="timoshenko"), "newmark")
     assert "fewer than the 10" in w and "--dt" in w
-    assert dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),), dt=1e-4), "newmark") == []
+    assert dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),), dt=1e-4, rail="timoshenko"),
+              "newmark") == []
     res = simulate(Scenario(duration=0.05, dt=0.002, track="rigid"), engine="newmark", progress=False)
     assert res.warnings and res.to_dict()["outside_validity"] is True
 

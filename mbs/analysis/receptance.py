@@ -15,7 +15,7 @@ Resonances (refined by a bounded 1-D search on |H|, to 0.01 Hz):
   mass on its foundation); every other maximum of |H_over_support| there is listed in
   ``over_support_maxima``.
 
-Validity: the Euler-Bernoulli rail's band is EB_RAIL_BAND_HZ (docs/rail.md); a receptance asked
+Validity: the Euler-Bernoulli rail's band is ``mbs.physics.rail.EB_RAIL_BAND_HZ`` (docs/rail.md); a receptance asked
 above it with the Euler-Bernoulli rail warns and sets ``outside_validity``.
 """
 from __future__ import annotations
@@ -25,26 +25,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..physics.rail import rail_modal
+from ..physics.rail import EB_RAIL_BAND_HZ, eb_rail_warning, rail_modal  # noqa: F401
 from ..physics.scenario import Scenario, scenario_track
 from ..util.errors import ParameterError
 
 POINTS = ("over_support", "mid_span")          # JSON keys; the CLI spells them over-support, mid-span
-# Upper end (Hz) of the Euler-Bernoulli rail's band: above it its point receptance over a support
-# or at mid-span differs from the Timoshenko rail's by more than 1 dB on the default ballasted or
-# slab track (measured with this module, docs/rail.md; tests/test_rail.py checks the edge).
-EB_RAIL_BAND_HZ = 500.0
 SPAN_SEARCH = (0.7, 1.3)        # pinned-pinned search band, times the span's first frequency
-
-
-def eb_rail_warning(rail: str, f_max: float, what: str) -> list[str]:
-    """The warning (a one-line list, or empty) for an Euler-Bernoulli rail used up to f_max (Hz)."""
-    if rail != "euler-bernoulli" or f_max <= EB_RAIL_BAND_HZ:
-        return []
-    return [f"{what} reaches {f_max:.0f} Hz, above the Euler-Bernoulli rail's band "
-            f"({EB_RAIL_BAND_HZ:.0f} Hz: beyond it shear and rotary inertia change the rail's "
-            "receptance by more than 1 dB and lower the pinned-pinned resonance by about 25 %); "
-            "use rail='timoshenko' (--rail timoshenko)"]
 
 
 @dataclass

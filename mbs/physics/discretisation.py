@@ -34,7 +34,8 @@ CONVERGED_SLAB_MODES_PER_BAY = 0.5
 def discretisation_warnings(sc: Scenario, engine: str) -> list[str]:
     """The settings of ``sc`` outside the converged range for the outputs they affect, each
     with the outputs concerned and what to use instead."""
-    out = []
+    from .rail_validity import rail_warnings
+    out = rail_warnings(sc)         # the Euler-Bernoulli rail above its band (docs/rail.md)
     if sc.track == "ballasted":
         if sc.n_sleepers < CONVERGED_SLEEPERS:
             out.append(f"n_sleepers = {sc.n_sleepers} is below the converged range (>= "

@@ -35,6 +35,24 @@ DEFAULT_RAIL = "euler-bernoulli"
 RAIL_SYMBOLS = ("Gr", "kappa_r", "Ar", "eta_r")
 
 
+# Upper end (Hz) of the Euler-Bernoulli rail's band: above it its point receptance over a support
+# or at mid-span differs from the Timoshenko rail's by more than 1 dB on the default ballasted or
+# slab track (first at 498 Hz, ballasted, mid-span; measured with ``mbs receptance``, docs/rail.md;
+# tests/test_rail.py checks the edge).
+EB_RAIL_BAND_HZ = 500.0
+
+
+def eb_rail_warning(rail: str, f_max: float, what: str) -> list[str]:
+    """The warning (a one-line list, or empty) for an Euler-Bernoulli rail used up to f_max (Hz)."""
+    if rail != "euler-bernoulli" or f_max <= EB_RAIL_BAND_HZ:
+        return []
+    reach = "has no upper frequency" if f_max == float("inf") else f"reaches {f_max:.0f} Hz"
+    return [f"{what} {reach}, above the Euler-Bernoulli rail's band ({EB_RAIL_BAND_HZ:.0f} Hz: "
+            "beyond it shear and rotary inertia change the rail's receptance by more than 1 dB and "
+            "lower the pinned-pinned resonance by about 25 %); use rail='timoshenko' "
+            "(--rail timoshenko)"]
+
+
 def timoshenko_branches(p, a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The simply supported Timoshenko beam's two branches at wavenumbers a (1/m):
     (w_1^2, w_2^2, r_1) with w_1 < w_2 (rad^2/s^2) and r_1 = Psi / W of the lower branch (1/m)."""
