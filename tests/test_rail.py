@@ -199,3 +199,55 @@ def test_receptance_command_refuses_bad_input(tmp_path, capsys):
     for extra, what in cases:
         assert main(["receptance", *extra]) == 2, extra
         assert what in capsys.readouterr().err, extra
+
+
+def nrms(x, ref):
+    return np.sqrt(np.mean((x - ref) ** 2)) / np.sqrt(np.mean((ref - ref.mean()) ** 2))
+
+
+@pytest.mark.parametrize("track", ["ballasted", "slab"])
+def test_newmark_and_exudyn_agree_on_the_timoshenko_rail(track):
+    """The same equations (Exudyn's small-angle kinematics) to 1e-6, as on the Euler rail
+    (tests/test_reference_engines.py, tests/test_slab.py), with the rail's loss factor on; and
+    the rail matters: the Euler rail's wheel force differs by more than 1e-3."""
+    pytest.importorskip("exudyn")
+    from mbs import simulate
+    sc = Scenario(track=track, rail="timoshenko", duration=0.2, seed=3,
+                  params=P.replace(eta_r=0.02))
+    a = simulate(sc, "newmark", progress=False)
+    b = simulate(sc, "exudyn", progress=False, kinematics="small-angle")
+    for name in ("carbody_z_acc", "frame1_z_acc", "wheelset1_z_acc", "motor1_z_acc",
+                 "motor1_pitch_acc", "wheel1_force", "wheel4_force", "rail1_deflection"):
+        assert nrms(b.signal(name), a.signal(name)) < 1e-6, name
+    eb = simulate(sc.replace(rail="euler-bernoulli"), "newmark", progress=False)
+    assert nrms(eb.signal("wheel1_force"), a.signal("wheel1_force")) > 1e-3
+
+
+def test_spectral_engine_paired_with_newmark_on_the_timoshenko_rail():
+    """A seed's own spectral lines through the linearised model (its moving-load receptance from
+    impulse runs of the Timoshenko window) against the Newmark RMS of that seed: within 1 %, as
+    tests/test_spectral.py holds the Euler rail (the 48-seed ensemble's 3 % is not rerun).
+
+    The wheel forces: the spectral engine averages the receptance over a bay and has no
+    sleeper-passing (parametric) force; the Timoshenko rail, softer between the sleepers, makes
+    that force 3.5 times the Euler rail's (std 850 N against 243 N on a smooth track, 250 km/h),
+    which alone puts the time-domain std 1.2 % above the paired one (0.1 % on the Euler rail). It
+    is taken out in quadrature (a different frequency: uncorrelated), measured on the smooth track."""
+    from mbs import simulate
+    from mbs.engines import spectral
+    sc = Scenario(rail="timoshenko", duration=16.0, discard=6.0, params=P.replace(eta_r=0.02))
+    paired = spectral.paired_rms(sc, 3, warp=True)
+    res = simulate(sc.replace(seed=3), "newmark", progress=False)
+    smooth = simulate(sc.replace(irregularity="none", duration=3.0, discard=1.0), "newmark",
+                      progress=False)
+    m = res.metrics()
+    td = {}
+    for n in paired:
+        if n.endswith("_force") and n.startswith("wheel"):
+            rough, parametric = (float(np.std(r.signal(n)[r.window])) for r in (res, smooth))
+            assert parametric > 0.1 * rough                  # the reason for the correction
+            td[n] = np.sqrt(rough**2 - parametric**2)
+        else:
+            td[n] = float(np.std(res.signal(n)[res.window])) if n.endswith("_force") else m[f"{n}_rms"]
+    worst = max(abs(paired[n] / td[n] - 1) for n in paired)
+    assert worst < 0.01, {n: round(paired[n] / td[n] - 1, 4) for n in paired}
