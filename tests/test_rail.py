@@ -251,3 +251,22 @@ def test_spectral_engine_paired_with_newmark_on_the_timoshenko_rail():
             td[n] = float(np.std(res.signal(n)[res.window])) if n.endswith("_force") else m[f"{n}_rms"]
     worst = max(abs(paired[n] / td[n] - 1) for n in paired)
     assert worst < 0.01, {n: round(paired[n] / td[n] - 1, 4) for n in paired}
+
+
+def test_rail_loss_factor_converges_the_pinned_pinned_peak():
+    """Undamped, the mid-span peak height doubles with the window (the pinned-pinned mode barely
+    touches the supports, so only the window's ends limit it; measured 7.7e-9, 1.55e-8, 3.1e-8
+    m/N for 60, 120, 240 bays, slab); with eta_r = 0.02 it is converged (3.07e-9, 3.10e-9,
+    3.11e-9), and so is its frequency (946.1, 946.5, 946.4 Hz)."""
+    peak = {}
+    for eta in (0.0, 0.02):
+        for N in (60, 120):
+            sc = Scenario(track="slab", rail="timoshenko", n_sleepers=N, duration=0.01,
+                          params=P.replace(eta_r=eta))
+            r = point_receptance(sc, np.array([100.0, 200.0]), ("mid_span",))
+            fpp = r.resonances["pinned_pinned"]
+            peak[eta, N] = (fpp, abs(scenario_track(sc).receptance_at_rest([r.x["mid_span"]],
+                                                                            [fpp])[0, 0, 0]))
+    assert peak[0.0, 120][1] > 1.5 * peak[0.0, 60][1]
+    assert peak[0.02, 120][1] == pytest.approx(peak[0.02, 60][1], rel=0.03)
+    assert peak[0.02, 120][0] == pytest.approx(peak[0.02, 60][0], rel=1e-3)
