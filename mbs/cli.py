@@ -400,6 +400,8 @@ def _refuse_ignored(args) -> None:
          f"applies to --track slab only, not {args.track}"),
         ("--sleepers", given(args.sleepers) and args.track == "rigid", "the rigid track has no sleepers"),
         ("--modes", given(args.modes) and args.track == "rigid", "the rigid track has no rail modes"),
+        ("--rail", args.rail != DEFAULT_RAIL and args.track == "rigid",
+         "the rigid track has no rail beam"),
         ("--seed", given(args.seed) and given(args.profile),
          "--profile replaces the random profile, so no realisation is drawn"),
         ("--profile-start", given(args.profile_start) and not given(args.profile),
