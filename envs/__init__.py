@@ -1,6 +1,14 @@
-"""Gymnasium environments; importing this package registers ``MotorSuspension-v0``."""
-from .motor_suspension import (MotorSuspensionEnv, evaluate, evaluate_over_speeds, DesignConditions,
-                               Evaluation, make_objective, on_bound, register)
+"""Gymnasium environments; importing this package registers ``MotorSuspension-v0`` and
+``MotorSuspensionControl-v0``.
+
+envs.motor_suspension holds the design-search env, envs.evaluation the evaluation service it
+wraps (the conditions as a Scenario template, evaluate, the Table 1 baselines), envs.objective
+the objective and constraints; envs.motor_suspension_control the per-step control env of the
+hanger dampers, envs.controllers its classical controllers.
+"""
+from .evaluation import (Conditions, DesignConditions, Evaluation, evaluate, evaluate_over_speeds,
+                         make_objective, on_bound)
+from .motor_suspension import MotorSuspensionEnv, register
 from .objective import Objective
 from .motor_suspension_control import MotorSuspensionControlEnv
 from .motor_suspension_control import register as _register_control
@@ -8,5 +16,6 @@ from .motor_suspension_control import register as _register_control
 register()
 _register_control()
 
-__all__ = ["MotorSuspensionEnv", "evaluate", "evaluate_over_speeds", "DesignConditions", "Evaluation",
-           "Objective", "make_objective", "on_bound", "MotorSuspensionControlEnv"]
+__all__ = ["MotorSuspensionEnv", "evaluate", "evaluate_over_speeds", "Conditions",
+           "DesignConditions", "Evaluation", "Objective", "make_objective", "on_bound",
+           "MotorSuspensionControlEnv"]

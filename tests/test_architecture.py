@@ -114,7 +114,7 @@ def test_no_import_cycles():
 def test_the_checker_sees_lazy_imports_and_cycles():
     """The graph holds imports inside functions (the kind that made the old cycle)."""
     assert "mbs.analysis.results" in GRAPH["mbs.engines.exudyn.system"]
-    assert "mbs.engines.spectral" in GRAPH["mbs.simulation"]        # lazy, in simulate()
+    assert "mbs.engines.spectral" in GRAPH["mbs.engines.registry"]  # lazy, in _builtin()
 
 
 def test_at_most_eight_modules_at_the_top_and_a_docstring_per_subpackage():
@@ -176,3 +176,40 @@ def test_public_names_keep_working():
     from envs import evaluate                                # noqa: F401
     from mbs.cli import main
     assert callable(main)
+
+
+def test_the_study_list_is_the_package_itself():
+    """studies.report lists what runs as a study: every script module and __main__ package."""
+    from studies.report import study_names
+    names = study_names()
+    assert {"tradeoffs", "sweep", "reproduce_paper", "motor_rotor"} <= set(names)
+    assert "report" not in names and "suspension_tradeoffs" not in names
+    for name in names:
+        assert importlib.util.find_spec(f"studies.{name}") is not None
+
+
+def _recipe_blocks() -> list[str]:
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    recipes = text.split("## Recipes", 1)[1].split("\n## ", 1)[0]
+    return [b.split("```", 1)[0] for b in recipes.split("```python\n")[1:]]
+
+
+def test_recipes():
+    """docs/architecture.md's recipes, followed: its Python blocks run as written (add a metric,
+    add an engine), and every Scenario field has what the Scenario recipe lists."""
+    import dataclasses
+    from mbs.cli import SCENARIO_OPTIONS, _parser
+    from mbs.physics.scenario import IGNORED_INPUTS, Scenario
+    blocks = _recipe_blocks()
+    assert len(blocks) == 2
+    for block in blocks:
+        exec(compile(block, "docs/architecture.md", "exec"), {})
+    names = [f.name for f in dataclasses.fields(Scenario)]
+    options = {o.field: o.option for o in SCENARIO_OPTIONS}
+    parser_options = {s for a in _parser()._subparsers._group_actions[0].choices["simulate"]._actions
+                      for s in a.option_strings}
+    assert {r.field for r in IGNORED_INPUTS} <= set(names)
+    assert set(Scenario().inputs()) >= set(names)
+    without = [n for n in names if n != "params" and n not in options]
+    assert not without, f"Scenario fields without a command-line option: {without}"
+    assert all(o in parser_options for o in options.values())

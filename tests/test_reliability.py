@@ -29,7 +29,7 @@ def _fake(calls):
 def cache(tmp_path, monkeypatch):
     """An empty cache folder, and a cheap stand-in for the impulse runs that counts calls."""
     monkeypatch.setenv("MBS_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(rc, "_MEMORY", type(rc._MEMORY)())
+    monkeypatch.setattr(rc, "_MEMORY", type(rc._MEMORY)(rc.MEMORY_ENTRIES))
     calls = []
     monkeypatch.setattr(rc, "_compute_receptance", _fake(calls))
     return tmp_path / "cache", calls
@@ -84,7 +84,7 @@ def test_receptance_key_holds_every_constant_and_the_version(cache, monkeypatch)
 
 def test_receptance_caches_are_bounded(cache, monkeypatch):
     folder, calls = cache
-    monkeypatch.setattr(rc, "MEMORY_ENTRIES", 3)
+    monkeypatch.setattr(rc._MEMORY, "maxsize", 3)
     for v in range(100, 160, 10):
         rc.track_receptance(Scenario(speed_kmh=float(v)), 600.0)
     assert len(rc._MEMORY) == 3
@@ -474,9 +474,12 @@ def test_coarse_discretisation_warns_naming_outputs_and_what_to_use():
     (w,) = dw(Scenario(dt=0.008), "newmark")
     assert "dt = 0.008" in w and "motor pitch" in w
     assert dw(Scenario(dt=0.008), "spectral") == []      # no time step there
-    (w,) = dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),)), "newmark")
+    # on the Timoshenko rail: on the Euler rail a sharp flat also warns of the rail's band
+    # (tests/test_rail.py)
+    (w,) = dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),), rail="timoshenko"), "newmark")
     assert "fewer than the 10" in w and "--dt" in w
-    assert dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),), dt=1e-4), "newmark") == []
+    assert dw(Scenario(speed_kmh=100.0, wheel_flats=((1, 0.04),), dt=1e-4, rail="timoshenko"),
+              "newmark") == []
     res = simulate(Scenario(duration=0.05, dt=0.002, track="rigid"), engine="newmark", progress=False)
     assert res.warnings and res.to_dict()["outside_validity"] is True
 
@@ -683,13 +686,14 @@ def test_bad_settings_in_the_environment_are_named(tmp_path, monkeypatch):
 
 
 def test_env_baseline_cache_is_bounded(monkeypatch):
-    from envs import motor_suspension as ms
-    monkeypatch.setattr(ms, "_BASELINES", {})
-    monkeypatch.setattr(ms, "BASELINES_KEPT", 3)
+    from envs import evaluation as ms
+    from mbs.util.cache import BoundedCache
+    monkeypatch.setattr(ms, "_BASELINES", BoundedCache(3))      # BASELINES_KEPT = 3
     cond = ms.DesignConditions(engine="newmark", track="rigid", duration=0.05)
     for seed in range(6):
         ms.baseline_metrics(cond, seed)
-    assert [k[1] for k in ms._BASELINES] == [3, 4, 5]
+    assert len(ms._BASELINES) == 3
+    assert [s for s in range(6) if ms.baseline_key(cond, s) in ms._BASELINES] == [3, 4, 5]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")

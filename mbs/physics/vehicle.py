@@ -37,10 +37,12 @@ gearbox pinion) by the coupling Kcp/Ccp, and is pulled towards the stator by the
 magnetic pull, a negative stiffness k_ump = pi Rr Lr B0^2 / (2 mu0 g0) split over two points at
 the Gauss abscissae +-Lr/(2 sqrt 3): exact for a pull uniform along the core, bounce -k_ump and
 relative pitch -k_ump Lr^2/12. The paper's bearing Kmb is then left out (the bearings replace
-it) and the wheelset keeps Mw - Mr (the paper's Mw holds the rotor).
+it) and the wheelset keeps Mw - Mr where Mw holds the rotor (the paper's Table 1,
+``Mw_includes_rotor``), Mw where it is the wheelset alone (``Parameters.wheelset_mass``).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -84,12 +86,21 @@ def body_names(rotors: bool = True) -> dict:
 _BODY_NAMES = body_names()
 
 
-def body_kind(name: str) -> str:
-    """The kind of a body by its name ('frame2' -> 'frame'), from the table of ``body_names``."""
+def _body_entry(name: str) -> tuple:
     try:
-        return _BODY_NAMES[name][0]
+        return _BODY_NAMES[name]
     except KeyError:
         raise ParameterError(f"unknown body {name!r}; bodies: {', '.join(_BODY_NAMES)}") from None
+
+
+def body_kind(name: str) -> str:
+    """The kind of a body by its name ('frame2' -> 'frame'), from the table of ``body_names``."""
+    return _body_entry(name)[0]
+
+
+def body_index(name: str) -> int:
+    """The index of a body by its name ('frame2' -> 2, 'carbody' -> 0), from ``body_names``."""
+    return _body_entry(name)[1]
 
 
 @dataclass(frozen=True)
@@ -159,13 +170,14 @@ def ump_stiffness(p: Parameters) -> float:
 
 
 def check_rotor(p: Parameters) -> None:
-    """Refuse a separate rotor the model cannot hold: Mr >= Mw (the wheelset would keep no mass),
-    or a magnetic pull at or above the bearings' stiffness in bounce (k_ump >= 2 Kbr) or in
+    """Refuse a separate rotor the model cannot hold: Mr >= Mw where Mw includes the rotor (the
+    wheelset would keep no mass), or a magnetic pull at or above the bearings' stiffness in bounce (k_ump >= 2 Kbr) or in
     relative pitch (k_ump Lr^2/12 >= 2 Kbr Lbr^2): the rotor would be pulled onto the stator."""
-    if p.Mr >= p.Mw:
+    if p.Mw_includes_rotor and p.Mr >= p.Mw:
         raise ParameterError(
             f"Mr = {p.Mr:g} kg (rotor mass) must be smaller than Mw = {p.Mw:g} kg: with a separate "
-            "rotor the wheelset keeps Mw - Mr (the paper's Mw holds the rotor)")
+            "rotor the wheelset keeps Mw - Mr (Mw_includes_rotor = true: the paper's Mw holds the "
+            "rotor; set it false if Mw is the wheelset alone)")
     k = ump_stiffness(p)
     kb = 2 * p.Kbr
     if k >= kb:
@@ -245,9 +257,10 @@ def carbody_point_weights(p: Parameters, x: float, coords=COORDS) -> np.ndarray:
 
 def bodies(p: Parameters, coords: tuple = COORDS) -> list[Body]:
     """The rigid bodies over the full coordinates ``coords``: with separate rotors (rotor
-    coordinates in ``coords``) the four rotors too, and the wheelsets keep Mw - Mr."""
+    coordinates in ``coords``) the four rotors too, and the wheelsets keep
+    ``p.wheelset_mass(True)`` (Mw - Mr where Mw includes the rotor)."""
     rotor = has_rotor(coords)
-    mw = p.Mw - p.Mr if rotor else p.Mw
+    mw = p.wheelset_mass(rotor)
     out = [Body("carbody", p.Mc, p.Jc, IDX["zc"], IDX["bc"], "carbody", 0)]
     out += [Body(f"frame{j}", p.Mt, p.Jt, IDX[f"zt{j}"], IDX[f"bt{j}"], "frame", j) for j in (1, 2)]
     out += [Body(f"wheelset{i}", mw, None, IDX[f"zw{i}"], None, "wheelset", i) for i in range(1, 5)]
@@ -482,6 +495,35 @@ def build_vehicle(p: Parameters, option: str = "elastic", carbody_modes: int = 0
         connectors=tuple(active), nodes=tuple((b, tuple(ix)) for b, ix in groups.items()),
         coords=full, motor_rotor=motor_rotor, preloads=preloads,
     )
+
+
+def motors_on_frame(j: int) -> list[int]:
+    """The motors i (1-4) that hang on frame j (1, 2)."""
+    return [i for i in range(1, 5) if WHEEL_FRAME[i - 1] == j]
+
+
+def reduced_bodies(p: Parameters, veh: VehicleModel) -> list[Body]:
+    """The bodies that stay bodies in ``veh``'s motor option (those of ``veh.nodes``), each with
+    the mass (kg) and pitch inertia (kg m^2, about its centre) it moves with. A ``lumped`` motor
+    is a rigid part of its frame, so the frame carries Mt + sum Mm and Jt + sum (Jm + Mm d^2),
+    d (m) each motor's offset from the frame centre (motor_positions): the diagonal the
+    reduction T^T M T gives it (equal to rounding; the off-diagonal mass-pitch term cancels, as
+    the two motors sit at +-d). For engines that build bodies rather than take M."""
+    kept = {name for name, _ in veh.nodes}
+    full = {body.name: body for body in bodies(p, veh.coords)}
+    out = []
+    for body in full.values():
+        if body.name not in kept:
+            continue
+        if veh.option == "lumped" and body.kind == "frame":
+            mass, inertia = body.mass, body.inertia
+            for i in motors_on_frame(body.index):
+                motor, d = full[f"motor{i}"], motor_positions(p)[i - 1]
+                mass += motor.mass
+                inertia += motor.inertia + motor.mass * d * d
+            body = dataclasses.replace(body, mass=mass, inertia=inertia)
+        out.append(body)
+    return out
 
 
 def coupling_alignment(active, K: np.ndarray, f_g: np.ndarray, names) -> tuple:

@@ -6,13 +6,13 @@ import hashlib
 import json
 import math
 import os
-from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
 import numba
 import numpy as np
 
+from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...util.kernel_cache import cache_root, kernel_key, package_version
 from ...physics.scenario import Scenario, scenario_track, wheel_schedule
@@ -21,7 +21,7 @@ from ...physics.track import TRACK_SYMBOLS, rail_modes
 from ...physics.track_basis import apply_inverse, newmark_predict, shift_structured
 from ..newmark import newmark_constants, newmark_update
 
-RECEPTANCE_VERSION = 2      # part of the disk-cache key (with the constants, the package version and
+RECEPTANCE_VERSION = 3      # 3: the rail's beam theory (Scenario.rail) and RAIL_SYMBOLS in the key; part of the disk-cache key (with the constants, the package version and
                             # a digest of the code, see _receptance_key)
 RECEPTANCE_DT = 1e-4        # s, integration step of the track-only impulse runs
 RECEPTANCE_LENGTH = 0.5     # s of response recorded after each impulse
@@ -157,7 +157,7 @@ def _receptance_key(sc: Scenario, omega_max: float) -> dict:
             "code": _DIGEST[0],
             "speed_kmh": float(sc.speed_kmh),
             "track": {s: getattr(p, s) for s in TRACK_SYMBOLS}, "Lc": p.Lc, "Lt": p.Lt,
-            "n_sleepers": int(sc.n_sleepers), "n_modes": int(sc.modes),
+            "n_sleepers": int(sc.n_sleepers), "n_modes": int(sc.modes), "rail": sc.rail,
             "recycle_track": bool(sc.recycle_track), "dt": RECEPTANCE_DT,
             "length": RECEPTANCE_LENGTH, "positions": RECEPTANCE_POSITIONS,
             "resolution": RECEPTANCE_RESOLUTION, "newmark": [0.25, 0.5],
@@ -189,20 +189,15 @@ def _key_text(sc: Scenario, omega_max: float) -> str:
              RECEPTANCE_DT, RECEPTANCE_LENGTH, RECEPTANCE_POSITIONS, RECEPTANCE_RESOLUTION,
              sc.track, float(sc.speed_kmh),
              tuple(getattr(p, s) for s in TRACK_SYMBOLS),
-             p.Lc, p.Lt, int(sc.n_sleepers), int(sc.modes), bool(sc.recycle_track), omega_max)
+             p.Lc, p.Lt, int(sc.n_sleepers), int(sc.modes), bool(sc.recycle_track), omega_max,
+             sc.rail)
     if sc.track == "slab":
         short += (tuple(getattr(p, s) for s in SLAB_SYMBOLS), int(sc.slab_modes_resolved),
                   sc.slab_base)
-    key = _KEY_TEXT.get(short)
-    if key is None:
-        key = json.dumps(_receptance_key(sc, omega_max), sort_keys=True)
-        if len(_KEY_TEXT) > 256:
-            _KEY_TEXT.clear()
-        _KEY_TEXT[short] = key
-    return key
+    return _KEY_TEXT.get(short, lambda: json.dumps(_receptance_key(sc, omega_max), sort_keys=True))
 
 
-_KEY_TEXT: dict = {}
+_KEY_TEXT = BoundedCache(256)
 
 
 MEMORY_ENTRIES = 16          # receptances kept in memory (least recently used go first; ~1 MB each)
@@ -224,7 +219,7 @@ def _disk_limit() -> int:
 
 
 DISK_LIMIT_BYTES = _disk_limit()
-_MEMORY: OrderedDict = OrderedDict()   # receptances of this process, by key, in order of use
+_MEMORY = BoundedCache(MEMORY_ENTRIES)   # receptances of this process, by key
 
 
 def _checksum(*arrays) -> str:
@@ -256,10 +251,13 @@ def _save(path: Path, key: str, rec: Receptance) -> None:
 
 
 def _receptance_cached(key: str, sc: Scenario, omega_max: float) -> Receptance:
+    """The receptance of ``key``: kept in memory, else read from the cache folder, else
+    computed (and stored there)."""
+    return _MEMORY.get(key, lambda: _receptance_stored(key, sc, omega_max))
+
+
+def _receptance_stored(key: str, sc: Scenario, omega_max: float) -> Receptance:
     from ...util.fileio import read_or_none, warn_once
-    if key in _MEMORY:
-        _MEMORY.move_to_end(key)
-        return _MEMORY[key]
     path = cache_dir() / f"receptance-{hashlib.sha1(key.encode()).hexdigest()[:16]}.npz"
     rec = read_or_none(path, lambda p: _load(p, key), "receptance cache file")
     if rec is not None:
@@ -275,9 +273,6 @@ def _receptance_cached(key: str, sc: Scenario, omega_max: float) -> Receptance:
         except OSError as exc:
             warn_once(f"the receptance cache {cache_dir()} is not writable ({exc}); receptances "
                       "are kept in memory only and rebuilt by every process", key="cache-readonly")
-    _MEMORY[key] = rec
-    while len(_MEMORY) > MEMORY_ENTRIES:
-        _MEMORY.popitem(last=False)
     return rec
 
 
@@ -294,7 +289,7 @@ def cache_info() -> dict:
     sizes = [f.stat().st_size for f in files if f.exists()]
     return {"folder": str(cache_dir()), "files": len(files), "bytes": int(sum(sizes)),
             "limit_bytes": DISK_LIMIT_BYTES, "memory_entries": len(_MEMORY),
-            "memory_limit": MEMORY_ENTRIES}
+            "memory_limit": _MEMORY.maxsize}
 
 
 def clear_cache() -> int:
