@@ -38,6 +38,7 @@ from ..physics.vehicle import WHEEL_FRAME, frame_point_weights, hanger_frame_poi
 from ..util.blas import single_thread
 from ..util.errors import ParameterError, SolverError
 from . import newmark
+from .newmark import _matvec
 
 HANGERS = tuple((i, h) for i in range(1, 5) for h in ("km1", "km2"))   # damper order
 N_DAMPERS = len(HANGERS)
@@ -153,13 +154,13 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
                 gv[:] = ref[5][:, 0]
                 uv[:] = ref[6][:, 0]
                 if active:
-                    _matvec_into(Kinv, f_load, gv)
+                    _matvec(Kinv, f_load, gv)
             else:
                 _rebuild(KaM, C0, Wh, dc, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv,
                          Kinv, C)
             stale[0] = False
         elif active:
-            _matvec_into(Kinv, f_load, gv)
+            _matvec(Kinv, f_load, gv)
         done = newmark._march(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
                               wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
                               tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr)
@@ -212,15 +213,6 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
         sensors[2 * nm + nh + h] = st
         sensors[2 * nm + 2 * nh + h] = sv
     return end
-
-
-@numba.njit(cache=True, fastmath=FAST)
-def _matvec_into(A, x, out):
-    for i in range(A.shape[0]):
-        acc = 0.0
-        for j in range(A.shape[1]):
-            acc += A[i, j] * x[j]
-        out[i] = acc
 
 
 class Chunk:
