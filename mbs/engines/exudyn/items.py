@@ -364,7 +364,9 @@ class ModelItems:
         # load_contact's window arguments: length (m), rail mode amplitude, the modes' order
         self._window = ((model.track.L, model.track.mode_scale) if model.track is not None
                         else (1.0, 0.0)) + (np.arange(self.NM, dtype=np.int64),)
-        self.mode = {"jacobian": True}
+        # jacobian: the contact's Jacobian returned (off on the accelerated path); static: a
+        # static solve is running (its load-step "time" is no step: the contact data of t = 0)
+        self.mode = {"jacobian": True, "static": False}
         self.wheel_z0 = np.zeros(4)
 
     def _make_symbolic(self, load, function):
@@ -541,7 +543,9 @@ class ModelItems:
         return k
 
     def at(self, t: float) -> None:
-        """Make the contact data those of time t (a step end)."""
+        """Make the contact data those of time t (a step end; t = 0 in a static solve)."""
+        if self.mode["static"]:
+            t = 0.0
         if t != self.cache.get("t"):
             self.load_step(self.step_of(t))
             self.cache["t"] = t

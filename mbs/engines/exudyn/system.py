@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import time
 import warnings
@@ -11,6 +12,7 @@ import numpy as np
 from ...physics.contact import hertz_forces, hertz_stiffnesses
 from ...util.errors import ParameterError, SolverError
 from ...util.progress import progress_bar
+from . import checks
 from . import newton as kn
 from .items import ModelItems
 from .items import HEIGHT
@@ -30,6 +32,9 @@ EXUDYN_MODIFIED_ITERATIONS = 20
 SOLUTION_PERIOD = 1e-3              # s between rows of the solution file
 SOLUTION_DIGITS = 8                 # digits of its numbers (1e-8 relative: far below the drawing)
 ABSOLUTE_TOLERANCE = 1e-10    # ... or |r| <= this (N), raised to the residual's resolution
+# a run from t = 0 starts from the scenario's initial state: initial values a call changed by more
+# than this (m, rad, m/s; a static solve's roundoff is 1e-13) are refused
+INITIAL_STATE_TOLERANCE = 1e-9
 OUTPUT_SENSORS = ("carbody", "frame1", "frame2", "motor1", "motor2", "motor3", "motor4")
 
 
@@ -108,6 +113,23 @@ class ExudynSystem:
         self._install_step_functions()
         self.settings = self.simulation_settings("exudyn")
         self.last_stats: dict = {}
+        # what a user may change through Exudyn (checks.py): the solver call running, the
+        # engine's items, the initial state
+        self.mbs.sys = checks.SolverCalls(self.mbs.sys, self.build.mode)
+        self._run_settings = None           # (settings, call) of a run system.solve started
+        self._run_info = None               # checks.describe of the last run's settings
+        self._seen_generation = 0
+        self._written = np.zeros(n + 1, dtype=bool)     # rows the last run recorded
+        self._resampled = {}                # step multiple -> the model at that step
+        sd = self.mbs.systemData
+        INIT = exu.ConfigurationType.Initial
+        self._n_engine = self.n_ode2        # the engine's coordinates come first
+        self._initial_state = (sd.GetODE2Coordinates(INIT).copy(),
+                               sd.GetODE2Coordinates_t(INIT).copy())
+        contact = self.items.get("wheel_rail_contact")
+        self._item_skip = {("object", int(contact)): ("forceVector",)} if contact is not None else {}
+        self._items0 = checks.item_snapshot(self.mbs, self._item_skip)
+        self._released = False
 
     # --- outputs ----------------------------------------------------------------------------
     def add_output_sensors(self, directory: str | None = None) -> dict:
@@ -168,8 +190,13 @@ class ExudynSystem:
 
     def result(self):
         """The Result (as ``mbs.simulate`` gives it) of the last completed run, whichever call
-        ran it: ``solve()``, ``mbs.SolveDynamic`` or ``exudyn.solver.SolveDynamic``."""
+        ran it: ``solve()``, ``mbs.SolveDynamic`` or ``exudyn.solver.SolveDynamic``. A run at a
+        multiple of the scenario's step gives the Result at the steps taken (its dt in the
+        inputs); ``inputs["exudyn_settings"]`` says what ran. Refused (ParameterError) if an item
+        the engine built was changed (its forces in the Result would be the scenario's) or the
+        settings of the run are unknown (a direct SolveSystem call)."""
         from ...analysis.results import make_result
+        self._check_alive()
         n = self.scenario.steps
         if self._reached != n:
             raise SolverError(
@@ -178,9 +205,100 @@ class ExudynSystem:
                                                  f"the last run stopped at t = {self._reached * self.scenario.dt:g} s "
                                                  f"of {n * self.scenario.dt:g} s"),
                 max(self._reached, 0) * self.scenario.dt)
-        res = make_result(self.model, "exudyn", *self._histories(), self._started)
+        if self._run_info is None:
+            raise ParameterError(
+                "the last run was started by a direct SolveSystem call, whose settings this "
+                "system cannot see: run it by mbs.SolveDynamic(settings), "
+                "exudyn.solver.SolveDynamic(mbs, settings) or system.solve()")
+        changed = checks.changed_items(self.mbs, self._items0, self._item_skip)
+        if changed:
+            raise ParameterError(
+                "items the engine built were changed (" + "; ".join(changed[:4])
+                + (f"; {len(changed) - 4} more" if len(changed) > 4 else "") + "): the run "
+                "honoured them but the Result's forces and metrics use the scenario's "
+                "parameters; build the system from a Scenario with the values wanted "
+                "(Parameters(...)), or read Exudyn's own sensors")
+        written = np.flatnonzero(self._written)
+        m = int(written[1] - written[0]) if written.size > 1 else 1
+        if not np.array_equal(written, np.arange(0, n + 1, m)):
+            raise SolverError(
+                f"the last run recorded {written.size} of the {n + 1} steps irregularly "
+                "(timeIntegration.numberOfSteps/startTime changed between calls?): no Result",
+                self._reached * self.scenario.dt)
+        model = self.model if m == 1 else self._model_at(m)
+        res = make_result(model, "exudyn", *self._histories(model, m), self._started)
         res.inputs["kinematics"] = self.kinematics
+        info = self._run_info
+        res.inputs["exudyn_settings"] = dict(info)
+        res.inputs["newmark_beta"], res.inputs["newmark_gamma"] = info["newmarkBeta"], info["newmarkGamma"]
+        res.inputs["integrator"] = info["integrator"]
+        if info["spectralRadius"] is not None:
+            res.inputs["spectral_radius"] = info["spectralRadius"]
         return res
+
+    def _model_at(self, m: int):
+        """The model of this scenario at m times its step, for a run Exudyn took at that step:
+        its wheel positions, irregularity and window shifts must be this model's at every m-th
+        step (those the run used), else the run is refused."""
+        if m not in self._resampled:
+            from ...physics.scenario import build
+            sc, dt = self.scenario, self.scenario.dt * m
+            why = None
+            try:
+                model = build(dataclasses.replace(sc, dt=dt))
+            except ParameterError as exc:
+                why = str(exc)
+            else:
+                ref = self.model
+                if not (np.allclose(model.xi, ref.xi[::m], rtol=0, atol=1e-12)
+                        and np.allclose(model.zv, ref.zv[::m], rtol=0, atol=1e-15)
+                        and np.array_equal(model.shifts, ref.shifts[::m])):
+                    why = "its excitation is not this one's sampled at every step taken"
+            if why is not None:
+                raise ParameterError(
+                    f"the last run took steps of {dt:g} s (timeIntegration.numberOfSteps = "
+                    f"{sc.steps // m}) on a system built at dt = {sc.dt:g} s, and the scenario "
+                    f"is not valid at that step ({why}): build the system from a Scenario "
+                    "with the dt wanted")
+            self._resampled[m] = model
+        return self._resampled[m]
+
+    def _check_alive(self) -> None:
+        if self._released:
+            raise RuntimeError("this ExudynSystem was released (system.release()); build a new "
+                               "one with build_system")
+
+    def _begin_run(self) -> None:
+        """The first post-step call of a run from t = 0: which call runs with which settings
+        (an explicit solver is refused here, before its first step), and the initial state
+        (changed initial values, e.g. by updateInitialValues=True of the last call, refused)."""
+        self._reached = -1
+        self._written[:] = False
+        self._run_info = None
+        if self._run_settings is not None:
+            s, call = self._run_settings
+        else:
+            calls = self.mbs.sys
+            s, call = None, "SolveDynamic"
+            if calls.generation != self._seen_generation and "simulationSettings" in calls:
+                s = calls["simulationSettings"]
+                self._seen_generation = calls.generation
+        if s is not None:
+            checks.refuse_solver(s)
+            info = checks.describe(s, call)
+        sd, INIT = self.mbs.systemData, self.exu.ConfigurationType.Initial
+        ne = self._n_engine
+        for now, then, what in ((sd.GetODE2Coordinates(INIT), self._initial_state[0], "coordinates"),
+                                (sd.GetODE2Coordinates_t(INIT), self._initial_state[1], "velocities")):
+            dev = float(np.max(np.abs(np.asarray(now)[:ne] - then), initial=0.0))
+            if dev > INITIAL_STATE_TOLERANCE:
+                raise SolverError(
+                    f"the initial {what} of the engine's items differ from the scenario's by "
+                    f"{dev:.3g} (updateInitialValues=True in the last call?): a run from t = 0 "
+                    "starts from the scenario's initial state; continue a run with "
+                    "timeIntegration.startTime = its end time instead, or build a new system", 0.0)
+        if s is not None:
+            self._run_info = info
 
     # --- solving ----------------------------------------------------------------------------
     def simulation_settings(self, newton: str = "exudyn", solution_file: str | None = None,
@@ -244,6 +362,15 @@ class ExudynSystem:
         """
         from ...util.progress import PROGRESS_MIN_STEPS
         _check_newton(newton)               # before any sensor is added
+        self._check_alive()
+        changed = checks.settings_changes(self.settings, self.simulation_settings("exudyn"))
+        if changed and newton == "accelerated":
+            raise ParameterError(
+                "system.settings was changed (" + ", ".join(changed[:5])
+                + (f", {len(changed) - 5} more" if len(changed) > 5 else "") + "): "
+                "solve(newton='accelerated') runs its own settings (its Newton update is made "
+                "for the scenario's Newmark step); run the changed settings with "
+                "system.solve(newton='exudyn') or system.mbs.SolveDynamic(system.settings)")
         if progress is None:
             progress = self.scenario.steps >= PROGRESS_MIN_STEPS
         if sensors_dir is not None:
@@ -254,16 +381,20 @@ class ExudynSystem:
     def run(self, newton="accelerated", progress=False, solution_file=None):
         """Integrate; returns (q, qd, qdd, P, zr) in the model's vehicle coordinates."""
         _check_newton(newton)
+        self._check_alive()
         self._run_checked(newton, progress, solution_file, SOLUTION_PERIOD)
         return self._histories()
 
-    def _histories(self):
-        """Copies of the recorded (q, qd, qdd, P, zr); the initial accelerations the model's own
-        (Exudyn's post-step call at t = 0 comes before it computes them)."""
+    def _histories(self, model=None, m: int = 1):
+        """Copies of the recorded (q, qd, qdd, P, zr) at every m-th step (a run Exudyn took at m
+        times the step); the initial accelerations the model's own (Exudyn's post-step call at
+        t = 0 comes before it computes them)."""
+        model = self.model if model is None else model
+        rows = slice(0, None, m)
         h = self._hist
-        a = h["a"].copy()
-        a[0] = self.model.initial_vehicle_acceleration()
-        return h["q"].copy(), h["v"].copy(), a, h["P"].copy(), h["zr"].copy()
+        a = h["a"][rows].copy()
+        a[0] = model.initial_vehicle_acceleration()
+        return h["q"][rows].copy(), h["v"][rows].copy(), a, h["P"][rows].copy(), h["zr"][rows].copy()
 
     def _run_checked(self, newton, progress, solution_file, solution_period):
         if newton == "accelerated":
@@ -360,12 +491,18 @@ class ExudynSystem:
             b.load_step(k)
 
         def pre_step(mbs_, t):
+            if b.mode["static"]:            # SolveStatic: the window stands at t = 0
+                return True
             begin_step(t)
             return not self._interrupt
 
         def post_step(mbs_, t):
+            if b.mode["static"]:            # a static load step: nothing to record
+                self._contact_at_initial_state()
+                return True
             k = b.step_of(t)
             if k == 0:                      # a new run, from the initial (unshifted) state
+                self._begin_run()
                 if self._contact_state != "initial":
                     raise SolverError(
                         "the previous solver call on this system stopped inside a step, so the "
@@ -391,6 +528,7 @@ class ExudynSystem:
                       self._veh_offset, out_q, out_v, out_a, self._wheel_g, wsign,
                       self._rail_g, c["zv"], c["Z"], G, out_P, out_zr)
             self._reached = k
+            self._written[k] = True
             if k == n_steps and contact is not None:
                 self._contact_at_initial_state()        # for the next run's initial accelerations
             if self._bar is not None and k % PROGRESS_EVERY == 0 and k:
@@ -517,6 +655,13 @@ class ExudynSystem:
         n = sc.steps
         settings = self.simulation_settings("accelerated" if accelerated else "exudyn",
                                             solution_file, solution_period)
+        if not accelerated and checks.settings_changes(self.settings, self.simulation_settings("exudyn")):
+            # a user's system.settings: run as given, the solution file as asked
+            file_part = settings.solution.GetDictionary()
+            settings = exu.SimulationSettings()
+            settings.SetDictionary(self.settings.GetDictionary())
+            if solution_file is not None:
+                settings.solution.SetDictionary(file_part)
         solver = exu.MainSolverImplicitSecondOrder()
         solver_it = solver.it               # a live reference: 0.4 us a read against 1.1 us
         if accelerated:
@@ -525,7 +670,9 @@ class ExudynSystem:
             if has_contact:             # the update sets the contact force itself
                 mbs.SetPreNewtonResidualUserFunction(0)
         b.mode["jacobian"] = not accelerated
+        b.mode["static"] = False
         self._reached = -1
+        self._run_settings = (settings, f"system.solve(newton={'accelerated' if accelerated else 'exudyn'!r})")
         try:
             with _quiet(exu), progress_bar(n, "exudyn", progress) as bar, _deferred_sigint(self):
                 self._bar = bar if progress else None
@@ -546,6 +693,7 @@ class ExudynSystem:
                 bar.update(n % PROGRESS_EVERY)
         finally:
             self._bar = None
+            self._run_settings = None
             b.mode["jacobian"] = True       # what Exudyn's own calls (SolveDynamic) need
             mbs.SetPreStepUserFunction(self._pre_step)
             if has_contact:
@@ -560,8 +708,15 @@ class ExudynSystem:
 
     def release(self) -> None:
         """Drop the Exudyn system and its Python user functions (closures over this object,
-        held by Exudyn's C++ items: a cycle Python's collector cannot see)."""
+        held by Exudyn's C++ items: a cycle Python's collector cannot see). Afterwards
+        ``system.mbs`` and ``system.SC`` raise a clear error on any use (checks.Released), and
+        so do solve(), run() and result()."""
+        if self._released:
+            return
         self.SC.Reset()
+        self._released = True
+        self.mbs = checks.Released("Exudyn MainSystem (system.mbs)")
+        self.SC = checks.Released("Exudyn SystemContainer (system.SC)")
 
 
 def _side_view(SC, p) -> None:
