@@ -25,19 +25,20 @@ class SolverCalls(dict):
     """``mbs.sys`` of the built system: a dict that notes which of Exudyn's solver calls stored
     itself last (``exudyn.solver.SolveDynamic`` / ``SolveStatic`` store their solver and settings
     here before they run) so that the user functions know whether a static or a dynamic solve is
-    calling them, and with which settings. ``mode`` (the items' mode dict) gets "static"."""
+    calling them, and with which settings. ``set_static(bool)`` (ModelItems.set_static) is
+    called as each solver stores itself."""
 
-    def __init__(self, initial, mode):
+    def __init__(self, initial, set_static):
         super().__init__(initial)
-        self.mode = mode
+        self.set_static = set_static
         self.generation = 0         # settings stored so far (a run reads each generation once)
 
     def __setitem__(self, key, value):
         super().__setitem__(key, value)
         if key == "staticSolver":
-            self.mode["static"] = True
+            self.set_static(True)
         elif key == "dynamicSolver":
-            self.mode["static"] = False
+            self.set_static(False)
         elif key == "simulationSettings":
             self.generation += 1
 

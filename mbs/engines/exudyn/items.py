@@ -48,6 +48,9 @@ from . import newton as kn
 # Heights (m) of the body reference points above the wheel centres: they place the drawing
 # only (every element acts vertically, so no force depends on them).
 HEIGHT = DRAWING_HEIGHTS
+# Frequency (Hz) of the soft springs holding the bodies' unloaded longitudinal coordinates (for
+# SolveStatic): two decades below the model's lowest mode (0.66 Hz)
+LONGITUDINAL_SUPPORT_HZ = 0.01
 
 
 class TrackSubstructure:
@@ -163,6 +166,8 @@ class ModelItems:
         self.coord_offset: dict[str, float] = {}    # model = sign * Exudyn + offset
         self.graphics: dict = {}                     # Python drawing functions, by item name
         self.symbolic = []          # Exudyn's symbolic user functions: kept alive with the items
+        self._rigid = []            # (name, node, mass kg) of the rigid bodies
+        self._excitation = {}       # time-dependent loads (the unbalance): load -> user function
         # the order of the items is the order of the ODE2 coordinates: keep it
         self._add_ground()
         for body in reduced_bodies(self.p, model.vehicle):
@@ -175,6 +180,7 @@ class ModelItems:
         if self.has_contact:
             self._add_contact()
             self._add_rail_graphics()
+        self._add_longitudinal_supports()
         self.load_step(0)
 
     # --- bodies: reference = the static equilibrium, initial displacements zero -------------
@@ -208,7 +214,7 @@ class ModelItems:
         y_ref (m) the unloaded height of its centre. Returns (node, object)."""
         from exudyn.itemInterface import Node1D, ObjectMass1D, VObjectMass1D
         import exudyn.graphics as gfx
-        nd = self.mbs.AddNode(Node1D(name=body.name, referenceCoordinates=[-z0],
+        nd = self.mbs.AddNode(Node1D(name=f"{body.name}_node", referenceCoordinates=[-z0],
                                      initialCoordinates=[0.0], initialVelocities=[0.0]))
         ob = self.mbs.AddObject(ObjectMass1D(
             name=body.name, nodeNumber=nd, mass=body.mass,
@@ -228,7 +234,7 @@ class ModelItems:
         ib = self.names.index(self.model.vehicle.coords[body.beta])
         beta0 = float(self.model.q0[ib])
         nd = self.mbs.AddNode(NodeRigidBody2D(
-            name=body.name, referenceCoordinates=[self.body_x[body.name], y_ref - z0, beta0],
+            name=f"{body.name}_node", referenceCoordinates=[self.body_x[body.name], y_ref - z0, beta0],
             initialCoordinates=[0.0, 0.0, 0.0], initialVelocities=[0.0, 0.0, 0.0]))
         ob = self.mbs.AddObject(ObjectRigidBody2D(
             name=body.name, nodeNumber=nd, mass=body.mass, inertia=body.inertia,
@@ -238,6 +244,7 @@ class ModelItems:
         self.node_size[nd] = 3
         self.coord_map[self.names[ib]] = (nd, 2, 1.0)
         self.coord_offset[self.names[ib]] = beta0
+        self._rigid.append((body.name, nd, body.mass))
         return nd, ob
 
     def _add_bending(self):
@@ -253,7 +260,7 @@ class ModelItems:
         if bend:
             nb = len(bend)
             nd = mbs.AddNode(NodeGenericODE2(
-                name="carbody_bending", numberOfODE2Coordinates=nb, referenceCoordinates=[0.0] * nb,
+                name="carbody_bending_node", numberOfODE2Coordinates=nb, referenceCoordinates=[0.0] * nb,
                 initialCoordinates=[-q0[i] for i, _ in bend], initialCoordinates_t=[0.0] * nb))
             self.bending_node = self.items["carbody_bending_node"] = nd
             self.node_size[nd] = nb
@@ -265,6 +272,21 @@ class ModelItems:
         gnode = mbs.AddNode(NodePointGround(name="ground_node"))
         self._ground_coord = mbs.AddMarker(MarkerNodeCoordinate(
             name="ground_coordinate", nodeNumber=gnode, coordinate=0))
+
+    def _add_longitudinal_supports(self):
+        """A soft spring to ground on each rigid body's longitudinal coordinate x, which no item
+        of the model loads: it never carries a force (x stays exactly 0, so the dynamic results
+        are those without it) but makes the static Jacobian regular (Exudyn's SolveStatic
+        stops on a singular one). Its frequency LONGITUDINAL_SUPPORT_HZ lies far below every
+        mode of the model. Added last: the items before it keep their order and numbers."""
+        from exudyn.itemInterface import MarkerNodeCoordinate, ObjectConnectorCoordinateSpringDamper
+        mbs = self.mbs
+        for body, nd, mass in self._rigid:
+            mk = self.items[f"{body}_x_coordinate"] = mbs.AddMarker(MarkerNodeCoordinate(
+                name=f"{body}_x_coordinate", nodeNumber=nd, coordinate=0))
+            self.items[f"{body}_x_support"] = mbs.AddObject(ObjectConnectorCoordinateSpringDamper(
+                name=f"{body}_x_support", markerNumbers=[self._ground_coord, mk],
+                stiffness=mass * (2 * np.pi * LONGITUDINAL_SUPPORT_HZ) ** 2, damping=0.0))
 
     # --- suspension -------------------------------------------------------------------------
     def _add_suspension(self, kinematics: str):
@@ -282,8 +304,8 @@ class ModelItems:
                 self._add_bending_spring(con)
                 continue
             (upper, xu), (lower, xl) = con.ends
-            m_up, y_up = self._marker(upper, xu)
-            m_lo, y_lo = self._marker(lower, xl)
+            m_up, y_up = self._marker(upper, xu, f"{con.name}_upper")
+            m_lo, y_lo = self._marker(lower, xl, f"{con.name}_lower")
             self.items[f"{con.name}_upper"], self.items[f"{con.name}_lower"] = m_up, m_lo
             on_floor = self.bending_node is not None and "carbody" in (upper, lower)
             if kinematics == "small-angle" or on_floor:
@@ -349,7 +371,7 @@ class ModelItems:
             load = self.items[f"unbalance_motor{i}"] = self.mbs.AddLoad(LoadForceVector(
                 name=f"unbalance_motor{i}", markerNumber=m, loadVector=[0.0, 0.0, 0.0],
                 loadVectorUserFunction=unbalance))
-            self._make_symbolic(load, unbalance_symbolic)
+            self._excitation[load] = self._make_symbolic(load, unbalance_symbolic) or unbalance
 
     # --- track substructure -------------------------------------------------------------------
     def _add_track(self):
@@ -378,8 +400,9 @@ class ModelItems:
             recording = CreateSymbolicUserFunction(self.mbs, function, "loadVectorUserFunction", load)
             self.mbs.SetLoadParameter(load, "loadVectorUserFunction", recording)
         except Exception:       # pragma: no cover - depends on the Exudyn build
-            return
+            return None
         self.symbolic.append(recording)
+        return recording
 
     # --- geometry ---------------------------------------------------------------------------
     @staticmethod
@@ -396,7 +419,7 @@ class ModelItems:
             return f"frame{WHEEL_FRAME[i - 1]}", motor_positions(self.p)[i - 1] + x
         return None, self.body_x[body] + x        # held fixed: a point on the ground
 
-    def _marker(self, body, x):
+    def _marker(self, body, x, name: str = ""):
         """A position marker at offset x (m) ahead of a body's centre, on the body that carries
         the point, and the height (m) of the point in the unloaded vehicle (z = 0, beta = 0).
         The marker turns with its body from the static pitch on, like every marker a user adds
@@ -406,9 +429,9 @@ class ModelItems:
         if host is None:
             y = HEIGHT[body_kind(body)] + self.p.R
             return self.mbs.AddMarker(MarkerBodyPosition(
-                bodyNumber=self.items["ground"], localPosition=[xl, y, 0.0])), y
+                name=name, bodyNumber=self.items["ground"], localPosition=[xl, y, 0.0])), y
         return (self.mbs.AddMarker(MarkerBodyPosition(
-            bodyNumber=self.body_item[host], localPosition=[xl, 0.0, 0.0])),
+            name=name, bodyNumber=self.body_item[host], localPosition=[xl, 0.0, 0.0])),
             HEIGHT[body_kind(host)] + self.p.R)
 
     def _matrix_suspension(self, elements):
@@ -527,6 +550,16 @@ class ModelItems:
         self.rail_graphics = self.graphics["rail_line"] = draw
         self.items["rail_line"] = mbs.AddObject(ObjectGround(
             name="rail_line", visualization=VObjectGround(graphicsDataUserFunction=draw)))
+
+    def set_static(self, static: bool) -> None:
+        """Prepare the items for a static solve (True: the contact data of t = 0, the
+        time-dependent loads off, since a static solver's load-step time is no time of the
+        scenario) or a dynamic one (False: as built)."""
+        if static == self.mode["static"]:
+            return
+        self.mode["static"] = static
+        for load, function in self._excitation.items():
+            self.mbs.SetLoadParameter(load, "loadVectorUserFunction", 0 if static else function)
 
     def step_of(self, t: float) -> int:
         """The step k whose end time is t (s); a time between steps or past the scenario is an

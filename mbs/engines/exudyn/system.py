@@ -110,12 +110,12 @@ class ExudynSystem:
         self._hist = {"q": np.empty((n + 1, nv)), "v": np.empty((n + 1, nv)),
                       "a": np.empty((n + 1, nv)), "P": np.zeros((n + 1, 4)),
                       "zr": np.zeros((n + 1, 4))}
+        self.mbs.sys = checks.SolverCalls(self.mbs.sys, self.build.set_static)
         self._install_step_functions()
         self.settings = self.simulation_settings("exudyn")
         self.last_stats: dict = {}
         # what a user may change through Exudyn (checks.py): the solver call running, the
         # engine's items, the initial state
-        self.mbs.sys = checks.SolverCalls(self.mbs.sys, self.build.mode)
         self._run_settings = None           # (settings, call) of a run system.solve started
         self._run_info = None               # checks.describe of the last run's settings
         self._seen_generation = 0
@@ -267,6 +267,16 @@ class ExudynSystem:
         if self._released:
             raise RuntimeError("this ExudynSystem was released (system.release()); build a new "
                                "one with build_system")
+
+    def _continue_run(self) -> None:
+        """The first post-step call of a SolveDynamic call continuing the last run from its
+        startTime: its solver checked, its settings added to the run's."""
+        calls = self.mbs.sys
+        self._seen_generation = calls.generation
+        s = calls["simulationSettings"]
+        checks.refuse_solver(s)
+        if self._run_info is not None:
+            self._run_info.setdefault("continuations", []).append(checks.describe(s, "SolveDynamic"))
 
     def _begin_run(self) -> None:
         """The first post-step call of a run from t = 0: which call runs with which settings
@@ -471,6 +481,7 @@ class ExudynSystem:
         contact = self.items.get("wheel_rail_contact")
         f_contact = self._contact_f
         views = self._views = _StateViews(sd, CUR)
+        calls = self.mbs.sys
 
         def begin_step(t):
             """The window shift and the contact data of the step ending at t (s)."""
@@ -501,6 +512,8 @@ class ExudynSystem:
                 self._contact_at_initial_state()
                 return True
             k = b.step_of(t)
+            if k and self._run_settings is None and calls.generation != self._seen_generation:
+                self._continue_run()        # a call continuing from startTime > 0
             if k == 0:                      # a new run, from the initial (unshifted) state
                 self._begin_run()
                 if self._contact_state != "initial":
@@ -670,7 +683,7 @@ class ExudynSystem:
             if has_contact:             # the update sets the contact force itself
                 mbs.SetPreNewtonResidualUserFunction(0)
         b.mode["jacobian"] = not accelerated
-        b.mode["static"] = False
+        b.set_static(False)
         self._reached = -1
         self._run_settings = (settings, f"system.solve(newton={'accelerated' if accelerated else 'exudyn'!r})")
         try:
