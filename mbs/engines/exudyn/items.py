@@ -6,8 +6,9 @@ theta (counter-clockwise about Exudyn's z axis, which lifts a point ahead) is th
 beta (nose-up). The vehicle does not advance in Exudyn's frame: the track window moves under it.
 
 * Car body, bogie frames, motors: ``NodeRigidBody2D`` + ``ObjectRigidBody2D`` (x, y, theta).
-  No item acts horizontally (springs and loads are vertical), so x stays exactly zero without a
-  constraint, and the system stays an ODE (no Lagrange multipliers in the iteration matrix).
+  No item acts horizontally (springs and loads are vertical), so x stays exactly zero, and the
+  system stays an ODE (no Lagrange multipliers in the iteration matrix); a soft spring to ground
+  on x that never carries a force makes the static Jacobian regular (SolveStatic).
 * Wheelsets (bounce only in the model): ``Node1D`` + ``ObjectMass1D`` moving along y.
 * Reference configuration: the static equilibrium. Each body node's reference coordinates are
   its equilibrium position and pitch (y = drawing height - z0, theta = beta0), its initial
