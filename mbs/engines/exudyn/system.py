@@ -200,7 +200,8 @@ class ExudynSystem:
         n = self.scenario.steps
         if self._reached != n:
             raise SolverError(
-                "no complete run to report: " + ("the system has not been solved yet" if
+                "no complete run to report: " + ("the system has not been solved yet, or the last "
+                                                 "call was refused before its first step" if
                                                  self._reached < 0 else
                                                  f"the last run stopped at t = {self._reached * self.scenario.dt:g} s "
                                                  f"of {n * self.scenario.dt:g} s"),
