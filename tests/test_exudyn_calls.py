@@ -23,6 +23,13 @@ AGREEMENT = 1e-6        # nRMS against the Newmark engine, small-angle kinematic
 SIGNALS = ("motor1_z_acc", "carbody_z_acc", "wheel1_force", "motor3_km1_force")
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp(tmp_path, monkeypatch):
+    """Exudyn's solvers write solution/coordinatesSolution.txt into the working folder by
+    default (an ordinary call is what these tests make): keep it out of the checkout."""
+    monkeypatch.chdir(tmp_path)
+
+
 def nrms(x, ref):
     return np.sqrt(np.mean((x - ref) ** 2)) / np.std(ref)
 
