@@ -28,9 +28,14 @@ here, once, to the Km1, Km2, Cm1, Cm2 every engine uses.
     (``reference_clamped``), a method used outside its validity.
     Loss factors are refused outside (0, 1] (ParameterError): filled natural rubber reaches
     0.05-0.3, highly damped elastomers about 1.
+    With ``mount_model="hysteretic"`` (a Scenario field, mbs.physics.rubber) the loss factors
+    reach the engines as what they are, the hangers' eta1, eta2: the spectral engine takes
+    K (1 + i eta) exactly, the time-domain engines a fitted Maxwell ladder; Cm1 = Cm2 = 0 and
+    no reference frequency is needed.
 ``hydraulic``
     the elastomer mount plus a hydraulic damper of free coefficient Ch1, Ch2 (N s/m) in
-    parallel: Cm_i = eta_i Km_i / omega_ref + Ch_i. What a damper costs is the user's to set
+    parallel: Cm_i = eta_i Km_i / omega_ref + Ch_i (hysteretic: Cm_i = Ch_i beside the rubber's
+    eta_i). What a damper costs is the user's to set
     (envs.motor_suspension: ``damper_cost``, ``damper_limit``).
 """
 from __future__ import annotations
@@ -38,6 +43,7 @@ from __future__ import annotations
 import math
 
 from ..util.errors import ParameterError
+from . import rubber
 
 MOUNTS = ("viscous", "elastomer", "hydraulic")
 VARIABLES = {"viscous": ("Km1", "Km2", "Cm1", "Cm2"),
@@ -115,19 +121,23 @@ def damping(mount: str, Km1, Km2, eta1, eta2, Ch1, Ch2, Mm, Jm, L1, L2, referenc
     return c1, c2, f, clamped
 
 
-def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE) -> tuple[dict, dict]:
+def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
+                  mount_model: str = "viscous") -> tuple[dict, dict]:
     """(parameter overrides for Parameters.replace, the mount's record) of a design in the mount's
     own variables; ``base`` is the Parameters the design is applied to (its Mm, Jm, L1, L2 set
     omega_ref, unless the design overrides them). Other parameter symbols pass through; Cm1,
-    Cm2 are refused in an elastomer or hydraulic design (they follow from the loss factors)."""
+    Cm2 are refused in an elastomer or hydraulic design (they follow from the loss factors).
+    ``mount_model``: the Scenario's; "hysteretic" passes the loss factors on as eta1, eta2."""
     check_mount(mount)
     check_reference(reference)
+    rubber.check_mount_model(mount_model)
     if mount == "viscous":
         stray = [k for k in design if k in ("eta1", "eta2", "Ch1", "Ch2")]
         if stray:
             raise ParameterError(f"{stray} are variables of mount='elastomer' or 'hydraulic', not of "
                                  f"mount='viscous' (variables {VARIABLES['viscous']})")
-        return dict(design), {"technology": "viscous"}
+        return dict(design), ({"technology": "viscous"} if mount_model == "viscous"
+                              else {"technology": "viscous", "mount_model": mount_model})
     own = VARIABLES[mount]
     derived = [k for k in design if k in ("Cm1", "Cm2")]
     if derived:
@@ -147,6 +157,15 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE) -
     Mm, Jm, L1, L2 = (get(k) for k in ("Mm", "Jm", "L1", "L2"))
     if not (Km1 > 0 and Km2 > 0):
         raise ParameterError(f"Km1, Km2 must be positive (N/m), got {Km1!r}, {Km2!r}")
+    if mount_model == "hysteretic":
+        check_loss_factor("eta1", eta1)
+        check_loss_factor("eta2", eta2)
+        record = {"technology": mount, "mount_model": "hysteretic", "eta1": eta1, "eta2": eta2,
+                  "Cm1": Ch1 if mount == "hydraulic" else 0.0, "Cm2": Ch2 if mount == "hydraulic" else 0.0}
+        if mount == "hydraulic":
+            record.update(Ch1=Ch1, Ch2=Ch2)
+        return {**rest, "Km1": Km1, "Km2": Km2, "Cm1": record["Cm1"], "Cm2": record["Cm2"],
+                "eta1": eta1, "eta2": eta2}, record
     c1, c2, f, clamped = damping(mount, Km1, Km2, eta1, eta2, Ch1, Ch2, Mm, Jm, L1, L2, reference)
     record = {"technology": mount, "reference": reference, "reference_hz": float(f),
               "reference_clamped": bool(clamped), "eta1": eta1, "eta2": eta2,

@@ -140,6 +140,15 @@ class Parameters:
                convention=PER_MOTOR, source=TABLE_1)
     Cm2: float = _p(100.0, "N s/m", "damping", "motor suspension damping at the crossbeam",
                convention=PER_MOTOR, source=TABLE_1)
+    # The hangers' rubber as rubber (Scenario mount_model="hysteretic", mbs.physics.rubber): a
+    # complex stiffness Km_i (1 + i eta_i), in parallel with Cm_i. Table 1's hangers are viscous
+    # (no loss factor); an elastomer or hydraulic mount sets them (mbs.physics.mounts).
+    eta1: float = _p(0.0, "-", "ratio", "loss factor of the motor suspension rubber at the frame "
+                     "end beam (mount_model hysteretic only)",
+               convention=PER_MOTOR, source="none in Table 1 (viscous hangers)")
+    eta2: float = _p(0.0, "-", "ratio", "loss factor of the motor suspension rubber at the "
+                     "crossbeam (mount_model hysteretic only)",
+               convention=PER_MOTOR, source="none in Table 1 (viscous hangers)")
     Kmb: float = _p(1.0e4, "N/m", "stiffness", "motor bearing (stator-rotor) equivalent stiffness",
                convention=PER_MOTOR, source=TABLE_1)
     Lc: float = _p(9.0, "m", "length", "half distance between bogie centres",

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from . import contact
+from . import contact, rubber
 from ..excitation import defects, irregularity
 from ..util.checks import choice, in_range
 from ..util.errors import ParameterError
@@ -58,6 +58,10 @@ class Scenario:
     ``motor_rotor="separate"`` gives each motor a rotor body on its bearings, with the drive
     coupling and the unbalanced magnetic pull (mbs.physics.vehicle, docs/motor-rotor.md); the
     default ``"lumped"`` is the paper's rotor, part of the wheelset mass.
+    ``mount_model="hysteretic"`` makes each motor hanger rubber, Km_i (1 + i eta_i) with the loss
+    factors eta1, eta2 of ``params``, in parallel with Cm_i (mbs.physics.rubber: exact on the
+    spectral engine, a fitted Maxwell ladder in the time domain); the default ``"viscous"`` is
+    the paper's Kelvin-Voigt hanger Km_i, Cm_i, and refuses a loss factor it would ignore.
     """
     params: Parameters = field(default_factory=Parameters)
     speed_kmh: float = 250.0
@@ -88,6 +92,7 @@ class Scenario:
     profile_start: float | None = None
     profile_filter: bool | None = None
     motor_rotor: str = "lumped"
+    mount_model: str = "viscous"
 
     def __post_init__(self):
         in_range("speed_kmh", self.speed_kmh, 0.0, 600.0)
@@ -97,6 +102,7 @@ class Scenario:
         choice("track", self.track, TRACK_OPTIONS)
         choice("motor", self.motor, MOTOR_OPTIONS)
         choice("motor_rotor", self.motor_rotor, ROTOR_OPTIONS)
+        self._check_mount_model()
         choice("tread", self.tread, contact.TREADS)
         carbody_bending_modes(self.carbody, self.carbody_modes)
         if self.irregularity is not None:
@@ -164,6 +170,19 @@ class Scenario:
                     f"vehicle, {self.span:.1f} m, plus margins), got {self.n_sleepers!r}")
             if not isinstance(self.modes, (int, np.integer)) or not 1 <= self.modes <= 8000:
                 raise ParameterError(f"n_modes must be an integer in [1, 8000], got {self.n_modes!r}")
+
+    def _check_mount_model(self):
+        rubber.check_mount_model(self.mount_model)
+        etas = {k: getattr(self.params, k) for k in ("eta1", "eta2")}
+        if self.mount_model == "viscous":
+            given = [k for k, v in etas.items() if v != 0.0]
+            if given:
+                raise ParameterError(
+                    f"{', '.join(given)} (hanger loss factor) acts with mount_model='hysteretic' "
+                    f"only; the viscous hangers would ignore it (give mount_model='hysteretic', or "
+                    f"map the loss factor to Cm with mount='elastomer', mbs.physics.mounts)")
+        for k, v in etas.items():
+            rubber.check_loss_factor(k, v)
 
     def _check_profile(self):
         """A measured profile (mbs.excitation.measured): read, placed, checked against the run; filtered to
@@ -279,6 +298,7 @@ class Scenario:
     # the parameter symbols __post_init__ never reads (with motor_rotor="lumped"): the motor
     # suspension a design search varies
     PARAMS_UNCHECKED = frozenset({"Km1", "Km2", "Cm1", "Cm2"})
+    LOSS_FACTORS = frozenset({"eta1", "eta2"})  # unchecked too with mount_model="hysteretic"
 
     def with_params(self, params: "Parameters", changed) -> "Scenario":
         """This scenario on ``params``, which differ from its own only in the symbols
@@ -287,8 +307,11 @@ class Scenario:
         validated rebuild, as replace(params=params)."""
         import copy
         import dataclasses
+        unchecked = self.PARAMS_UNCHECKED | (self.LOSS_FACTORS if self.mount_model == "hysteretic"
+                                             else frozenset())
         if (self.motor_rotor != "separate" and isinstance(params, Parameters)
-                and self.PARAMS_UNCHECKED.issuperset(changed)):
+                and unchecked.issuperset(changed)
+                and all(0.0 <= getattr(params, k) <= 1.0 for k in self.LOSS_FACTORS & set(changed))):
             new = copy.copy(self)
             object.__setattr__(new, "params", params)
             return new

@@ -46,13 +46,14 @@ from .receptance import (RECEPTANCE_DT, RECEPTANCE_LENGTH, RECEPTANCE_POSITIONS,
                          RECEPTANCE_RESOLUTION, RECEPTANCE_VERSION, _MEMORY, Receptance, cache_dir,
                          cache_info, clear_cache, track_receptance)
 from .result import SpectralResult
-from .system import LinearSystem, solve_batch
-from ..protocol import EngineBase, Refusal
+from .system import HYSTERETIC_OPTIONS, LinearSystem, solve_batch
+from ..protocol import EngineBase, Option, Refusal
 
 
 class SpectralEngine(EngineBase):
-    """The registry's spectral engine (mbs.engines.protocol.Engine): no run options, seed-free
-    (the ensemble values), no time histories; what the command line refuses for it."""
+    """The registry's spectral engine (mbs.engines.protocol.Engine): seed-free (the ensemble
+    values), no time histories; what the command line refuses for it. Its one run option,
+    ``hysteretic``, is the rubber hangers' model with mount_model "hysteretic"."""
     name = "spectral"
     seed_free = True
     time_domain = False
@@ -68,9 +69,16 @@ class SpectralEngine(EngineBase):
         Refusal(("newmark_gamma",), _NO_STEPS),
     )
 
-    def run(self, scenario, progress: bool | None = None):
+    options = (
+        Option("hysteretic", default="exact", choices=HYSTERETIC_OPTIONS, cli="--hysteretic",
+               metavar="exact|fitted",
+               help="with --mount-model hysteretic: the hangers' K (1 + i eta) exactly (default), "
+                    "or the time-domain engines' fitted Maxwell ladder (mbs.physics.rubber)"),
+    )
+
+    def run(self, scenario, progress: bool | None = None, hysteretic: str = "exact"):
         """The SpectralResult of ``scenario`` (milliseconds: no progress bar)."""
-        return solve(scenario)
+        return solve(scenario, hysteretic)
 
 
 ENGINE = SpectralEngine()

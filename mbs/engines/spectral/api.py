@@ -18,26 +18,29 @@ from .system import LinearSystem, output_names, solve_batch
 BATCH_CHUNK = 32            # designs solved together in evaluate_batch (measured: 8 and 64 are slower)
 
 
-def paired_rms(sc: Scenario, seed: int, names=None, warp: bool = False) -> dict:
+def paired_rms(sc: Scenario, seed: int, names=None, warp: bool = False,
+               hysteretic: str = "exact") -> dict:
     """RMS over the scenario's statistics window of the linear response to one realisation (see
     paired_signals)."""
-    t, y = paired_signals(sc, seed, names, warp)
+    t, y = paired_signals(sc, seed, names, warp, hysteretic)
     return {name: float(np.sqrt(np.mean(v ** 2))) for name, v in y.items()}
 
 
-def paired_signals(sc: Scenario, seed: int, names=None, warp: bool = False):
+def paired_signals(sc: Scenario, seed: int, names=None, warp: bool = False,
+                   hysteretic: str = "exact"):
     """The linear response to one realisation over the scenario's statistics window: the profile
     of ``seed`` (its own spectral lines, mbs.excitation.irregularity.lines) plus the unbalance, synthesised
     in time. Returns (t, {name: signal}). The time-domain engines' RMS of the same seed is the paired reference:
     their difference is what the linearisation, the averaged moving-load receptance and sleeper
     passing leave out. ``warp=True`` evaluates each line at the trapezoidal rule's warped
     frequency (2/dt) tan(w dt/2), which is what a time-domain engine at the scenario's dt
-    resolves: it separates the engines' discretisation from the model differences."""
+    resolves: it separates the engines' discretisation from the model differences.
+    ``hysteretic``: rubber hangers' model (LinearSystem; "fitted" is the time-domain engines')."""
     if sc.profile is not None:
         raise ParameterError("paired_signals: a measured profile has no seeded spectral lines; "
                              "run it on a time-domain engine, or the spectral engine for its PSD")
     lin, values = _design_split(sc)
-    system = LinearSystem(sc, values, LINEAR_SYMBOLS, lin)
+    system = LinearSystem(sc, values, LINEAR_SYMBOLS, lin, hysteretic=hysteretic)
     names = list(names or system.names())
     t = np.arange(sc.steps + 1) * sc.dt
     t = t[t >= sc.discard - 1e-12]
@@ -67,11 +70,14 @@ def paired_signals(sc: Scenario, seed: int, names=None, warp: bool = False):
     return t, y
 
 
-def solve(sc: Scenario) -> SpectralResult:
-    """One scenario on the spectral engine (the design is sc.params)."""
+def solve(sc: Scenario, hysteretic: str = "exact") -> SpectralResult:
+    """One scenario on the spectral engine (the design is sc.params; ``hysteretic``: the rubber
+    hangers' model with mount_model "hysteretic", "exact" K (1 + i eta) or the time-domain
+    engines' "fitted" Maxwell ladder)."""
     start = time.perf_counter()
     lin, values = _design_split(sc)
-    nodes, weights, spectra, lines, rec, (w_poly, poly) = solve_batch(sc, values, LINEAR_SYMBOLS, lin)
+    nodes, weights, spectra, lines, rec, (w_poly, poly) = solve_batch(sc, values, LINEAR_SYMBOLS, lin,
+                                                                      hysteretic=hysteretic)
     order = np.argsort(nodes[0])
     inputs = sc.inputs()
     inputs.update(engine="spectral", duration=None, dt=None, steps=None, seed=None, discard=None)
@@ -114,11 +120,11 @@ def validity_warnings(m: dict) -> list[str]:
             "time-domain engine (--engine newmark or exudyn)"]
 
 
-def psd(sc: Scenario, f_hz, names=None) -> dict:
+def psd(sc: Scenario, f_hz, names=None, hysteretic: str = "exact") -> dict:
     """One-sided PSD (unit^2/Hz) of outputs at arbitrary frequencies f_hz (Hz) from the random
     input; the unbalance is a line, not part of it. {name: array like f_hz}."""
     lin, values = _design_split(sc)
-    system = LinearSystem(sc, values, LINEAR_SYMBOLS, lin)
+    system = LinearSystem(sc, values, LINEAR_SYMBOLS, lin, hysteretic=hysteretic)
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     names = list(names or system.names())
     if system.band is None:

@@ -23,7 +23,10 @@ def output_rows(p: Parameters, coords: tuple = COORDS) -> dict:
             if outputs.is_spectral_signal(name)}
 
 
-LINEAR_SYMBOLS = ("Km1", "Km2", "Kmb", "Kpz", "Ksz", "Cm1", "Cm2", "Cpz", "Csz")
+# eta1, eta2 enter neither K nor C (their dK, dC are zero): with mount_model="hysteretic" they
+# scale the hangers' stiffness patterns into the hysteretic damping D (system.LinearSystem), so a
+# design search over them shares one vehicle too
+LINEAR_SYMBOLS = ("Km1", "Km2", "Kmb", "Kpz", "Ksz", "Cm1", "Cm2", "Cpz", "Csz", "eta1", "eta2")
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,9 @@ from ...physics.contact import solve_small
 from ...util.errors import ParameterError
 from ...physics.scenario import Scenario, wheel_offsets
 from .inputs import _band, _check_stationary, frequency_grid, input_psd, polygon_inputs
-from .linear import LinearVehicle, _modal, linear_vehicle, other_values, output_rows
+from ...physics import mounts, rubber
+from .linear import (LINEAR_SYMBOLS, LinearVehicle, _linear_cached, _modal, linear_vehicle,
+                     other_values, output_rows)
 from .receptance import interpolate_at, track_receptance
 
 
@@ -256,15 +258,68 @@ def _check_designs(Kp: np.ndarray, values: np.ndarray, symbols: tuple, p) -> Non
                           "too many orders of magnitude for the spectral engine", bad)
 
 
+HYSTERETIC_OPTIONS = ("exact", "fitted")
+
+
+class _Rubber:
+    """Rubber hangers (mount_model "hysteretic") of a stack of designs: hanger i's stiffness is
+    Km_i g_i(w), g_i = 1 + i eta_i ("exact") or the Maxwell ladder of eta_i ("fitted",
+    mbs.physics.rubber), where the vehicle's K holds Km_i: the dynamic stiffness gains
+    sum_i Km_i (g_i(w) - 1) P_i, P_i the hangers' stiffness pattern (dK / dKm_i)."""
+
+    def __init__(self, sc: Scenario, values: np.ndarray, symbols: tuple, lin: LinearVehicle,
+                 kind: str):
+        if kind not in HYSTERETIC_OPTIONS:
+            raise ParameterError(f"hysteretic must be one of {HYSTERETIC_OPTIONS}, got {kind!r}")
+        p = sc.params
+        get = lambda s: (values[:, symbols.index(s)] if s in symbols  # noqa: E731
+                         else np.full(values.shape[0], float(getattr(p, s))))
+        self.kind = kind
+        self.Km = {1: get("Km1"), 2: get("Km2")}
+        self.eta = {1: get("eta1"), 2: get("eta2")}
+        for i in (1, 2):
+            for e in self.eta[i]:
+                rubber.check_loss_factor(f"eta{i}", e)
+        rest = p.replace(**{s: 0.0 for s in LINEAR_SYMBOLS})
+        pattern = _linear_cached(rest, sc.motor, ("Km1", "Km2"), sc.bending_modes, sc.motor_rotor)
+        self.P = {1: pattern.dK[0], 2: pattern.dK[1]}
+        f_ref, _ = mounts.reference_hz(self.Km[1], self.Km[2], p.Mm, p.Jm, p.L1, p.L2)
+        w_ref = 2 * np.pi * np.asarray(f_ref, dtype=float)
+        self.C_equivalent = sum((self.eta[i] * self.Km[i] / w_ref)[:, None, None] * self.P[i]
+                                for i in (1, 2))
+        self.ladders = ({i: [rubber.fit(float(e)) for e in self.eta[i]] for i in (1, 2)}
+                        if kind == "fitted" else None)
+
+    def g(self, i: int, w: np.ndarray) -> np.ndarray:
+        """g_i at w (n_d, m) rad/s: the hanger's stiffness over Km_i."""
+        if self.kind == "exact":
+            return np.broadcast_to(1.0 + 1j * self.eta[i][:, None], w.shape)
+        return np.array([lad.stiffness_at(w[d]) for d, lad in enumerate(self.ladders[i])])
+
+    def correction(self, w: np.ndarray) -> np.ndarray:
+        """sum_i Km_i (g_i(w) - 1) P_i, (n_d, m, n, n) for w (n_d, m)."""
+        return sum(((self.g(i, w) - 1.0) * self.Km[i][:, None])[..., None, None] * self.P[i]
+                   for i in (1, 2))
+
+    def gain(self, name: str, w) -> np.ndarray:
+        """g_i of the hanger force signal ``name`` (motor{j}_km{i}_force) at w (n_d,) or (n_d, m)."""
+        i = 1 if name.split("_")[1] == "km1" else 2
+        w = np.asarray(w, dtype=float)
+        return self.g(i, w.reshape(w.shape[0], -1)).reshape(w.shape)
+
+
 class LinearSystem:
     """The linearised coupled model of a scenario for a stack of designs: the vehicle's complex
     modes on the contact springs, the track's moving-load receptance, and the transfer
     functions from the irregularity and the unbalance to every output."""
 
     def __init__(self, sc: Scenario, values: np.ndarray, symbols: tuple,
-                 lin: LinearVehicle | None = None, outputs=None):
+                 lin: LinearVehicle | None = None, outputs=None, hysteretic: str = "exact"):
         """``outputs``: output names to compute (default all; the wheel forces always come out
-        of the wheel interface): a design search that needs three of them runs ~1.5x faster."""
+        of the wheel interface): a design search that needs three of them runs ~1.5x faster.
+        ``hysteretic`` (with sc.mount_model "hysteretic"): "exact", the hangers' K (1 + i eta)
+        at every frequency, or "fitted", the time-domain engines' Maxwell ladder
+        (mbs.physics.rubber) in the frequency domain, exactly."""
         p = sc.params
         _check_stationary(sc)
         self.sc = sc
@@ -279,11 +334,16 @@ class LinearSystem:
         self.kH = kH = contact.linearised_stiffness(p.wheel_load(sc.motor_rotor == "separate"), G) if lin.has_wheels else 0.0
         self.Kp = K + kH * (W.T @ W)[None]
         _check_designs(self.Kp, values, symbols, p)
+        self.rubber = _Rubber(sc, values, symbols, lin, hysteretic) if sc.mount_model == "hysteretic" else None
+        # the modes: of the viscous hangers, or of the rubber's equivalent viscous damping at the
+        # mount's reference frequency (they only place the quadrature's panels then: the
+        # responses come from the rubber's own dynamic stiffness, _direct_transfer)
+        C_modes = self.C if self.rubber is None else self.C + self.rubber.C_equivalent
         with np.errstate(all="ignore"):
-            self.lam, self.Vx, self.L = _modal(self.Kp, self.C, self.M, lin.symmetry)
+            self.lam, self.Vx, self.L = _modal(self.Kp, C_modes, self.M, lin.symmetry)
             # the modal form is checked against a direct solve at one frequency per design
             w_chk = 2 * np.pi * 7.3
-            G_direct = np.linalg.inv(self.dynamic_stiffness(w_chk))
+            G_direct = np.linalg.inv(self.Kp - w_chk**2 * self.M + 1j * w_chk * C_modes)
             G_modal = (self.Vx * (1.0 / (1j * w_chk - self.lam))[:, None, :]) @ self.L
             err = (np.abs(G_modal - G_direct).max(axis=(1, 2))
                    / np.abs(G_direct).max(axis=(1, 2)))
@@ -304,8 +364,49 @@ class LinearSystem:
                                                       w_poly.max(initial=0.0)))
 
     def dynamic_stiffness(self, w: float) -> np.ndarray:
-        """K' - w^2 M + i w C of the vehicle on the contact springs, (n_d, n, n)."""
-        return self.Kp - w**2 * self.M + 1j * w * self.C
+        """K' - w^2 M + i w C of the vehicle on the contact springs, (n_d, n, n); with rubber
+        hangers plus sum_i Km_i (g_i(w) - 1) P_i (_Rubber)."""
+        Z = self.Kp - w**2 * self.M + 1j * w * self.C
+        if self.rubber is not None:
+            Z = Z + self.rubber.correction(np.full((self.n_d, 1), float(w)))[:, 0]
+        return Z
+
+    def _force_gain(self, name: str, k, c, w):
+        """The force per elongation of a motor suspension connector: k + i w c, and for a rubber
+        hanger k g_i(w) + i w c (k, c (n_d,) or (n_d, 1); w (n_d, m) or a number)."""
+        if self.rubber is not None and motor_health.is_hanger_force(name):
+            g = self.rubber.gain(name, np.broadcast_to(np.asarray(w, dtype=float), np.shape(k)) if np.ndim(w) == 0
+                                 else w)
+            return k * g + 1j * w * c
+        return k + 1j * w * c
+
+    def _direct_transfer(self, w: np.ndarray, zv: np.ndarray) -> dict:
+        """wheel_input_transfer by a direct solve of the dynamic stiffness at each frequency
+        (rubber hangers: their stiffness depends on frequency, so the modal sum does not hold)."""
+        n_d, kH, W = self.n_d, self.kH, self.lin.wheel
+        m = w.shape[1]
+        Y = np.empty((n_d, m, len(self.out_names)), dtype=complex)
+        P = np.empty((n_d, m, 4), dtype=complex)
+        corr_all = self.rubber.correction(w)                           # (n_d, m, n, n)
+        for d in range(n_d):
+            for a in range(0, m, 512):
+                wc = w[d, a:a + 512]
+                Z = (self.Kp[d] - wc[:, None, None] ** 2 * self.M + 1j * wc[:, None, None] * self.C[d]
+                     + corr_all[d, a:a + 512])
+                X = np.linalg.solve(Z, np.broadcast_to(W.T, Z.shape[:1] + W.T.shape))   # (k, n, 4)
+                Hp = W @ X
+                Rw = (self.rec.at(wc) if self.rec is not None
+                      else np.zeros((wc.size, 4, 4), dtype=complex))
+                u = np.empty((1, wc.size, 4), dtype=complex)
+                Pd = np.empty_like(u)
+                _wheel_interface(np.ascontiguousarray(Rw[None]), np.ascontiguousarray(Hp[None]),
+                                 np.ascontiguousarray(zv[d, a:a + 512][None]), kH, u, Pd)
+                x = kH * (X @ u[0, :, :, None])[..., 0]                 # (k, n)
+                y = x @ self.Cout.T
+                y[:, self.is_acc] *= -(wc[:, None] ** 2)
+                Y[d, a:a + 512] = y
+                P[d, a:a + 512] = Pd[0]
+        return Y, P
 
     def names(self) -> list[str]:
         return self.out_names + ([f"wheel{i + 1}_force" for i in range(4)] if self.lin.has_wheels else [])
@@ -336,6 +437,10 @@ class LinearSystem:
         rec = self.rec
         if rec is not None:
             rec.check_range(w)
+        if self.rubber is not None:
+            zv = np.ascontiguousarray(np.broadcast_to(zv, w.shape + (4,)), dtype=complex)
+            Y, P = self._direct_transfer(w, zv)
+            return self._named(w, Y, P)
         modes, offs, U = self._blocks
         k = int(np.max(np.diff(offs)))
         sel = np.zeros((lam.shape[1], 4, k))                             # each mode's basis columns
@@ -351,9 +456,12 @@ class LinearSystem:
         _modal_transfer(w, np.ascontiguousarray(lam), modes, offs, AB, beta, U, CV, self.is_acc,
                         zv, kH, None if rec is None else rec.rotated(U),
                         0.0 if rec is None else rec.step, 0.0 if rec is None else rec.dt, Y, P)
+        return self._named(w, Y, P)
+
+    def _named(self, w, Y, P) -> dict:
         out = {name: Y[:, :, o] for o, name in enumerate(self.out_names)}
         for name, (k, c) in self.force_kc.items():                       # elongation -> force
-            out[name] = (k[:, None] + 1j * w * c[:, None]) * out[name]
+            out[name] = self._force_gain(name, k[:, None], c[:, None], w) * out[name]
         for i in range(4):
             out[f"wheel{i + 1}_force"] = P[:, :, i]
         return out
@@ -379,7 +487,7 @@ class LinearSystem:
         out = {name: (self.Cout[o] @ x.T) * (-(wr**2) if self.is_acc[o] else 1.0)
                for o, name in enumerate(self.out_names)}
         for name, (k, c) in self.force_kc.items():
-            out[name] = (k + 1j * wr * c) * out[name]
+            out[name] = self._force_gain(name, k, c, wr) * out[name]
         if self.lin.has_wheels:
             for i in range(4):
                 out[f"wheel{i + 1}_force"] = P[:, i]
@@ -408,15 +516,16 @@ class LinearSystem:
 
 
 def solve_batch(sc: Scenario, values: np.ndarray, symbols: tuple, lin: LinearVehicle | None = None,
-                outputs=None, quadrature: str = "standard"):
+                outputs=None, quadrature: str = "standard", hysteretic: str = "exact"):
     """Variances of all outputs for designs ``values`` (n_d, len(symbols)) of the linear
     suspension symbols on scenario ``sc`` (whose params give every other value). Returns
     (nodes (n_d, m), weights, spectra {name: (n_d, m)}, lines {name: (n_d,)}, receptance,
     (polygon w (k,), {name: (n_d, k)})): lines are the unbalance (plus a polygon line at the
-    same frequency, coherently), the last item the other polygon lines."""
+    same frequency, coherently), the last item the other polygon lines. ``hysteretic``: rubber
+    hangers' model (LinearSystem)."""
     if sc.track not in ("ballasted", "slab", "rigid"):
         raise ParameterError(f"track must be ballasted, slab or rigid, got {sc.track!r}")
-    system = LinearSystem(sc, values, symbols, lin, outputs)
+    system = LinearSystem(sc, values, symbols, lin, outputs, hysteretic)
     nodes, weights, spectra = system.spectra(quadrature)
     lines = system.unbalance_response()
     w_poly, poly = system.polygon_response()
