@@ -63,6 +63,8 @@ class Result:
     _rotor_cache: tuple | None = field(default=None, repr=False)
     coords: tuple = COORDS  # names of the columns of x, v, a (vehicle.coords)
     warnings: list = field(default_factory=list)   # settings outside the converged range, in words
+    # {hanger force signal: (n,) N} beyond k (w . x) + c (w . v): rubber hangers' branch forces
+    force_corrections: dict = field(default_factory=dict, repr=False)
 
     # --- signals -------------------------------------------------------------------------
     def signal_names(self) -> list[str]:
@@ -99,6 +101,8 @@ class Result:
                for name, (w, order) in self._linear().items()}
         for name, con in self._connector_forces().items():
             out[name] = motor_health.connector_force(con, self.x, self.v)
+            if name in self.force_corrections:
+                out[name] = out[name] + self.force_corrections[name]
             if motor_health.is_hanger_force(name):
                 out[motor_health.travel_name(name)] = self.x @ con.w
         for name, con in self._rotor()[1].items():
@@ -339,10 +343,13 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
-def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
+def make_result(model, engine: str, q, qd, qdd, P, zr, start: float,
+                force_corrections: dict | None = None) -> Result:
     """The Result of an engine's histories in the model's vehicle coordinates q (model: a
     mbs.physics.scenario.CoupledModel; start: the perf_counter time the run started, for the
-    wall time). Every time-domain engine ends its run here."""
+    wall time). Every time-domain engine ends its run here. ``force_corrections``: {hanger
+    force signal: (n,) N} added to its k (w . x) + c (w . v), the rubber hangers' internal
+    branch forces (mount_model "hysteretic")."""
     scenario = model.scenario
     T = model.vehicle.T
     x, v, a = (q - model.q_ref) @ T.T, qd @ T.T, qdd @ T.T
@@ -353,7 +360,7 @@ def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
         zv=model.zv if has_wheels else None,
         static_wheel_load=model.P0 if has_wheels else None,
         discard=scenario.discard, wall_time_s=time.perf_counter() - start,
-        coords=model.vehicle.coords,
+        coords=model.vehicle.coords, force_corrections=dict(force_corrections or {}),
         warnings=(discretisation_warnings(scenario, engine) + plausibility_warnings(scenario.params)
                   + air_gap_warnings(x, model.vehicle.coords, scenario.params)
                   + rotor_gap_warnings(x, model.vehicle.coords, scenario.params, model.t,

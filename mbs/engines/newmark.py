@@ -58,7 +58,8 @@ def _march(n0, n1, c, t, zv, xi, shifts,
            L, mode_scale, inv, S_rail, S_dst,
            has_contact, G, tol,
            qv, vv, av, qt, vt, at, P,
-           out_q, out_v, out_a, out_P, out_zr):
+           out_q, out_v, out_a, out_P, out_zr,
+           Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F):
     """Advance from step n0 to n1. Returns n1 on success, else the step that failed.
 
     Vehicle: x_v = Kv_eff^-1 (f(t) + M (..) + C (..)) with Av = Kv_eff^-1 M, Bv = Kv_eff^-1 C,
@@ -66,12 +67,18 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     Track: the state (qt, vt, at) is in the block-diagonal basis (mbs.physics.track_basis), in the
     kernels' work layout, where the predictor, the flexibility at the wheels and the response to
     the wheel loads cost O(NM).
+    Rubber hangers (mount_model "hysteretic", _Ladders): hanger h's elongation Wh[h] . q, its
+    Maxwell branch forces fb[h] (internal variables) advanced exactly for an elongation linear
+    over the step, f <- Eb f + gb (e_{n+1} - e_n); their known part enters the right-hand side
+    through Rv = Kv_eff^-1 Wh^T, the tangent gb is in Kv_eff. out_F: each hanger's force beyond
+    k (w . x) + c (w . v), sum fb - soft (e - e0).
     """
     a0, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
     p0c = np.array([a0, a2, a3])
     p1c = np.array([a1, a4, a5])
     nv = qv.shape[0]
     nt = qt.shape[0]
+    nh = Wh.shape[0]
     NM = S_rail.shape[0]
     Z = np.zeros((4, nt))              # rail mode shapes under the wheels, work layout
     E = np.zeros((4, inv.tau.shape[0]))
@@ -98,6 +105,12 @@ def _march(n0, n1, c, t, zv, xi, shifts,
         _matvec(Bv, pv, tmp)
         for i in range(nv):
             xv[i] += tmp[i] + gv[i] + f * uv[i]
+        for h in range(nh):
+            r = 0.0
+            for j in range(Eb.shape[1]):
+                r += Eb[h, j] * fb[h, j] - gb[h, j] * eh[h]
+            for i in range(nv):
+                xv[i] -= Rv[i, h] * r
         if nt > 0:
             newmark_predict(inv, p0c, p1c, qt, vt, at, work, xt)
         if has_contact:
@@ -129,6 +142,16 @@ def _march(n0, n1, c, t, zv, xi, shifts,
                 for w in range(4):
                     for v in range(4):
                         zr[w] += Hr[w, v] * P[v]
+        for h in range(nh):
+            e = 0.0
+            for i in range(nv):
+                e += Wh[h, i] * xv[i]
+            acc = 0.0
+            for j in range(Eb.shape[1]):
+                fb[h, j] = Eb[h, j] * fb[h, j] + gb[h, j] * (e - eh[h])
+                acc += fb[h, j]
+            eh[h] = e
+            out_F[n + 1, h] = acc - soft[h] * (e - e0[h])
         newmark_update(xv, qv, vv, av, c)
         for i in range(nt):
             xt[i] += xc[i]
@@ -152,26 +175,69 @@ def _empty_inverse() -> TrackInverse:
                         np.zeros((2, 2)), 0.0, f0, f0, f0)
 
 
+class _Ladders:
+    """The rubber hangers of a model (mount_model "hysteretic"; none otherwise): each hanger
+    connector (Km_i, eta_i) as its fitted Maxwell ladder (mbs.physics.rubber), an elastic spring
+    a0 Km_i and branches a_j Km_i, tau_j. The vehicle's K holds Km_i: K_el takes (1 - a0) Km_i
+    off, and the constant force (K_el - K) q0 keeps the initial static equilibrium q0 (the
+    branches carry no static load). Per step of h, branch j's exact recursion for an elongation
+    linear over the step: f_{n+1} = E f_n + g (e_{n+1} - e_n), E = exp(-h / tau), g = a K tau
+    (1 - E) / h: |E| < 1, unconditionally stable, and g is its tangent d f_{n+1} / d e_{n+1}."""
+
+    def __init__(self, model: CoupledModel, h: float):
+        from ..physics import rubber
+        sc, veh = model.scenario, model.vehicle
+        nv = veh.n
+        hangers = ([con for con in veh.connectors if con.kind in ("km1", "km2")]
+                   if sc.mount_model == "hysteretic" else [])
+        self.names = [f"motor{con.index}_{con.kind}_force" for con in hangers]
+        ladders = [rubber.fit(getattr(sc.params, "eta1" if con.kind == "km1" else "eta2"))
+                   for con in hangers]
+        nb = max((len(lad.a) for lad in ladders), default=0)
+        self.Wh = np.zeros((len(hangers), nv))
+        self.Eb = np.zeros((len(hangers), nb))
+        self.gb = np.zeros((len(hangers), nb))
+        self.soft = np.zeros(len(hangers))
+        self.K_change = np.zeros((nv, nv))      # K_el - K
+        for row, (con, lad) in enumerate(zip(hangers, ladders)):
+            self.Wh[row] = con.w
+            tau = np.asarray(lad.tau)
+            E = np.exp(-h / tau)
+            self.Eb[row, :tau.size] = E
+            self.gb[row, :tau.size] = np.asarray(lad.a) * con.k * tau * (1.0 - E) / h
+            self.soft[row] = (1.0 - lad.a0) * con.k
+            self.K_change -= self.soft[row] * np.outer(con.w, con.w)
+        self.tangent = self.Wh.T @ (self.gb.sum(axis=1)[:, None] * self.Wh)
+        self.e0 = self.Wh @ model.q0
+        self.f_static = self.K_change @ model.q0
+
+    def __len__(self) -> int:
+        return self.Wh.shape[0]
+
+
 def newmark_constants(dt: float, beta: float, gamma: float) -> np.ndarray:
     return np.array([1 / (beta * dt**2), gamma / (beta * dt), 1 / (beta * dt),
                      1 / (2 * beta) - 1, gamma / beta - 1, dt * (gamma / (2 * beta) - 1), dt, gamma])
 
 
 def solve(model: CoupledModel, progress: bool = True):
-    """Integrate the coupled model. Returns (q, qd, qdd, P, zr) per step in vehicle coordinates."""
+    """Integrate the coupled model. Returns (q, qd, qdd, P, zr) per step in vehicle coordinates
+    and {hanger force signal: its rubber ladder's force beyond k (w . x) + c (w . v)} (empty
+    unless mount_model "hysteretic")."""
     sc, veh, trk = model.scenario, model.vehicle, model.track
     c = newmark_constants(sc.dt, sc.newmark_beta, sc.newmark_gamma)
     a0, a1 = c[0], c[1]
     n = sc.steps
     nv = veh.n
-    Kv_inv = np.linalg.inv(veh.K + a0 * veh.M + a1 * veh.C)
+    lad = _Ladders(model, sc.dt)
+    Kv_inv = np.linalg.inv(veh.K + lad.K_change + lad.tangent + a0 * veh.M + a1 * veh.C)
     W = np.ascontiguousarray(veh.wheel)
     wheel = np.array([int(np.argmax(row)) for row in W], dtype=np.int64)
     if model.has_contact and not np.array_equal(W, np.eye(nv)[wheel]):
         raise ValueError("the Newmark engine expects each contact on one wheelset coordinate")
     Gv = np.ascontiguousarray(Kv_inv @ W.T)
     Hv = W @ Gv
-    vehicle_args = (Kv_inv @ veh.M, Kv_inv @ veh.C, Kv_inv @ veh.f_gravity,
+    vehicle_args = (Kv_inv @ veh.M, Kv_inv @ veh.C, Kv_inv @ (veh.f_gravity + lad.f_static),
                     Kv_inv @ veh.f_unbalance.astype(float))
     if trk is not None:
         b = trk.basis
@@ -198,6 +264,9 @@ def solve(model: CoupledModel, progress: bool = True):
     out_q[0], out_v[0], out_a[0], out_P[0] = qv, vv, av, P
     if trk is not None:
         out_zr[0] = model.rail_modes(0) @ model.u0[:trk.NM]
+    out_F = np.zeros((n + 1, len(lad)))
+    ladder_args = (np.ascontiguousarray(lad.Wh), np.ascontiguousarray(Kv_inv @ lad.Wh.T), lad.Eb,
+                   lad.gb, lad.soft, lad.e0, np.zeros_like(lad.Eb), lad.e0.copy(), out_F)
     tol = 1e-9 * model.G * model.P0 ** (2 / 3)
     with progress_bar(n, "newmark", progress) as bar:
         for n0 in range(0, n, CHUNK):
@@ -205,13 +274,14 @@ def solve(model: CoupledModel, progress: bool = True):
             done = _march(n0, n1, c, model.t, model.zv, model.xi, model.shifts,
                           *vehicle_args, model.unbalance, sc.omega, wheel, Gv, Hv, *track_args,
                           model.has_contact, model.G, tol, qv, vv, av, qt, vt, at, P,
-                          out_q, out_v, out_a, out_P, out_zr)
+                          out_q, out_v, out_a, out_P, out_zr, *ladder_args)
             if done != n1:
                 raise SolverError(
                     "Newmark step failed (contact iteration did not converge or the state became "
                     "non-finite; try a smaller dt or check the parameters)", float(model.t[done]))
             bar.update(n1 - n0)
-    return out_q, out_v, out_a, out_P, out_zr
+    forces = {name: out_F[:, h] for h, name in enumerate(lad.names)}
+    return out_q, out_v, out_a, out_P, out_zr, forces
 
 
 class NewmarkEngine(EngineBase):
@@ -223,8 +293,8 @@ class NewmarkEngine(EngineBase):
         from ..analysis.results import make_result
         start = time.perf_counter()
         model = build(scenario)
-        return make_result(model, self.name, *solve(model, progress=wants_progress(progress, scenario)),
-                           start)
+        *histories, forces = solve(model, progress=wants_progress(progress, scenario))
+        return make_result(model, self.name, *histories, start, force_corrections=forces)
 
 
 ENGINE = NewmarkEngine()
