@@ -147,7 +147,8 @@ class Conditions:
 
     def mount_parameters(self, design: dict) -> tuple[dict, dict]:
         """(parameter overrides, the mount's record) of a design in this design space's variables."""
-        return mounts.to_parameters(self.mount, design, self.template.params, self.mount_reference)
+        return mounts.to_parameters(self.mount, design, self.template.params, self.mount_reference,
+                                    self.template.mount_model)
 
     def scenario(self, design: dict, seed: int | None = None) -> Scenario:
         """The template with the design's parameters and the realisation ``seed`` (None: the
@@ -203,6 +204,7 @@ class ConditionFields:
     carbody_modes: int = 2
     wheel_polygons: tuple = ()          # ((wheelset, order, amplitude m[, phase]), ...)
     motor_rotor: str = "lumped"         # "separate": rotor bodies on their bearings (docs/motor-rotor.md)
+    mount_model: str = "viscous"        # "hysteretic": rubber hangers K (1 + i eta) (mbs.physics.rubber)
     # the design space (mbs.physics.mounts): what the design's variables mean
     mount: str = "viscous"              # "viscous" | "elastomer" | "hydraulic"
     mount_reference: str | float = mounts.DEFAULT_REFERENCE   # omega_ref: "pitch", "bounce" or Hz

@@ -161,9 +161,10 @@ motor, track, dt,       class for the speed, a 5 s run with dt 5e-4 s, discard m
 duration, discard,      duration / 4), "rigid" car body with 2 modes if flexible, "lumped" rotor;
 rotor_speed,            ``wheel_polygons`` e.g. ``((1, 20, 3e-5),)`` (a polygonised wheel as a
 newmark_beta, carbody,  design condition), ``motor_rotor="separate"``: the rotors on their
-carbody_modes,          bearings with the magnetic pull (docs/motor-rotor.md)
-wheel_polygons,
-motor_rotor
+carbody_modes,          bearings with the magnetic pull (docs/motor-rotor.md);
+wheel_polygons,         ``mount_model="hysteretic"``: an elastomer or hydraulic design's loss
+motor_rotor,            factors reach the engines as rubber, K (1 + i eta) (spectral: exact;
+mount_model             newmark: a fitted Maxwell ladder; docs/mounts.md), not as Cm = eta K / omega_ref
 ======================  ==========================================================================
 
 Example::

@@ -20,6 +20,7 @@ from .physics.contact import TREADS
 from .util.errors import ParameterError, SolverError
 from . import engines
 from .physics.scenario import Scenario, Spelling, refuse_ignored
+from .physics import mounts, rubber
 from .physics.parameters import Parameters, parse_assignments
 from .simulation import DEFAULT_ENGINE, simulate
 from .physics.slab import SLAB_BASES
@@ -126,6 +127,16 @@ def _parser() -> argparse.ArgumentParser:
                           "I; repeatable")
     sim.add_argument("--motor", choices=MOTOR_OPTIONS, default="elastic", help=_MOTOR_HELP)
     sim.add_argument("--motor-rotor", choices=ROTOR_OPTIONS, default="lumped", help=_ROTOR_HELP)
+    sim.add_argument("--mount", choices=mounts.MOUNTS, default=None,
+                     help="the design space of the motor hangers (mbs.physics.mounts): viscous "
+                          "(default: Km1, Km2, Cm1, Cm2), elastomer (Km1, Km2 and the loss "
+                          "factors eta1, eta2 by --set) or hydraulic (the elastomer's and the "
+                          "dampers Ch1, Ch2 by --set)")
+    sim.add_argument("--mount-model", choices=rubber.MOUNT_MODELS, default=None,
+                     help="the motor hangers: viscous (default, the paper's Km, Cm) or hysteretic "
+                          "(rubber Km (1 + i eta) with the loss factors eta1, eta2 of --set, "
+                          "in parallel with Cm: exact on the spectral engine, a fitted Maxwell "
+                          "ladder on newmark; docs/mounts.md)")
     sim.add_argument("--rotor-speed", type=float, default=None, metavar="RAD_PER_S",
                      help="rotor speed (rad/s); default 392 rad/s at 200 km/h, proportional to speed")
     sim.add_argument("--eccentricity", type=float, default=None, metavar="M",
@@ -270,10 +281,38 @@ def _add_set(p):
                         "the symbols with units and meanings")
 
 
-def _loaded(args):
-    """Parameters of --preset, --params and --set, with their notes (printed by the caller)."""
-    from .physics.paramfiles import load
+def _mount_design(args) -> tuple[dict, dict]:
+    """(the --set values of the --mount's own variables that are not parameters: eta1, eta2,
+    Ch1, Ch2; the other --set values)."""
     overrides = parse_assignments(args.set)
+    mount = getattr(args, "mount", None) or "viscous"
+    own = set(mounts.VARIABLES[mount]) - set(Parameters.symbols()) if mount != "viscous" else set()
+    if mount != "viscous":
+        own |= {"eta1", "eta2"}
+    return ({k: float(v) for k, v in overrides.items() if k in own},
+            {k: v for k, v in overrides.items() if k not in own})
+
+
+def _mounted(args):
+    """_loaded's parameters with --mount's design mapped (mbs.physics.mounts.to_parameters, with
+    --mount-model), and the mount's record (None without --mount)."""
+    import dataclasses
+    mount = getattr(args, "mount", None)
+    if mount is None:
+        return _loaded(args), None
+    design, rest = _mount_design(args)
+    loaded = _loaded(args, rest)
+    p = loaded.params
+    over, record = mounts.to_parameters(mount, {"Km1": p.Km1, "Km2": p.Km2, **design}, p,
+                                        mount_model=getattr(args, "mount_model", None) or "viscous")
+    return dataclasses.replace(loaded, params=p.replace(**over)), record
+
+
+def _loaded(args, overrides: dict | None = None):
+    """Parameters of --preset, --params and --set (or ``overrides`` for --set's), with their
+    notes (printed by the caller)."""
+    from .physics.paramfiles import load
+    overrides = parse_assignments(args.set) if overrides is None else dict(overrides)
     if getattr(args, "eccentricity", None) is not None:
         overrides["e"] = args.eccentricity
     return load(getattr(args, "preset", None), getattr(args, "params", ()), overrides, warn=False)
@@ -438,6 +477,7 @@ SCENARIO_OPTIONS = (
     _ScenarioOption("--recycle-track", "recycle_track", lambda given, option: given == "on"),
     _ScenarioOption("--beta", "newmark_beta"),
     _ScenarioOption("--gamma", "newmark_gamma"),
+    _ScenarioOption("--mount-model", "mount_model"),
 )
 
 
@@ -542,7 +582,7 @@ def _simulate(args) -> int:
     values, given = _scenario_values(args)
     refuse_ignored(values, lambda rule: rule.field in given, _OptionSpelling())
     _carbody_modes(args)
-    loaded = _loaded(args)
+    loaded, mount = _mounted(args)
     _print_param_notes(loaded)
     sc = _scenario(args, loaded.params)
     options = _run_options(args)
@@ -550,6 +590,8 @@ def _simulate(args) -> int:
     for option in written:
         print(f"wrote {getattr(args, _dest(option))}", file=sys.stderr)
     res.inputs["parameter_sources"] = loaded.record()
+    if mount is not None:
+        res.inputs["mount"] = mount
     print(res.summary())
     for w in res.warnings:              # also in the JSON ("warnings", "outside_validity")
         print(f"warning: {w}", file=sys.stderr)

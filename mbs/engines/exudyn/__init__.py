@@ -80,7 +80,12 @@ def solve(model, progress: bool = True, newton: str = "accelerated", solution_fi
         system.release()
 
 
-from ..protocol import EngineBase, Option, wants_progress  # noqa: E402
+from ..protocol import EngineBase, Option, Refusal, wants_progress  # noqa: E402
+
+
+# the rubber hangers' Maxwell ladders (internal variables) are not built in Exudyn yet
+_NO_RUBBER = ("the exudyn engine has the viscous hangers only: {names} hysteretic (rubber hangers "
+              "as fitted Maxwell ladders) runs on --engine newmark, or exactly on --engine spectral")
 
 
 class ExudynEngine(EngineBase):
@@ -108,12 +113,18 @@ class ExudynEngine(EngineBase):
                     "1 ms; opens in exudyn's SolutionViewer)"),
     )
 
+    refusals = (Refusal(("mount_model",), _NO_RUBBER),)
+
     def run(self, scenario, progress: bool | None = None, newton: str = "accelerated",
             kinematics: str = "exact", sensors_dir: str | None = None,
             solution_file: str | None = None):
         """The Result of ``scenario``; sensors_dir (a folder) and solution_file (a path): what
         ExudynSystem.solve writes there."""
         import time
+
+        if scenario.mount_model != "viscous":
+            raise ParameterError("mount_model=" + repr(scenario.mount_model) + ": "
+                                 + _NO_RUBBER.format(names="mount_model"))
 
         from ...analysis.results import make_result
         from ...physics.scenario import build
