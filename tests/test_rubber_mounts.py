@@ -1,0 +1,155 @@
+"""Rubber hangers (Scenario mount_model="hysteretic", mbs.physics.rubber): the Maxwell-ladder
+fit, the spectral engine's exact K (1 + i eta), the Newmark engine's ladder, and the refusals
+(docs/mounts.md)."""
+import math
+
+import numpy as np
+import pytest
+
+from mbs import ParameterError, Parameters, Scenario, simulate
+from mbs.engines.spectral.api import paired_rms, psd, solve as spectral_solve
+from mbs.physics import mounts, rubber
+
+ETAS = (0.05, 0.1, 0.2, 0.3)
+# docs/mounts.md, the fit table: (largest magnitude error, largest loss factor error) over 1-500 Hz
+DOCUMENTED_FIT = {0.05: (0.0791, 0.172), 0.1: (0.144, 0.291), 0.2: (0.255, 0.374), 0.3: (0.343, 0.480)}
+
+
+def _maxwell(lad, f):
+    """The ladder's stiffness per K from its elements: a0 + sum k tau s / (1 + tau s)."""
+    s = 2j * math.pi * np.asarray(f)
+    out = np.full(s.shape, lad.a0, dtype=complex)
+    for a, tau in zip(lad.a, lad.tau):
+        out += a * tau * s / (1 + tau * s)
+    return out
+
+
+@pytest.mark.parametrize("eta", ETAS)
+def test_the_fit_is_a_passive_ladder_with_its_documented_errors(eta):
+    lad = rubber.fit(eta)
+    assert lad.a0 >= rubber.STATIC_MIN and all(a > 0 for a in lad.a) and all(t > 0 for t in lad.tau)
+    f = np.logspace(0, math.log10(500), 50)
+    np.testing.assert_allclose(lad.stiffness(f), _maxwell(lad, f), rtol=1e-12)
+    e = rubber.fit_errors(lad)
+    mag, loss = DOCUMENTED_FIT[eta]
+    assert e["magnitude_error"] == pytest.approx(mag, abs=0.002)
+    assert e["loss_factor_error"] == pytest.approx(loss, abs=0.003)
+
+
+@pytest.mark.parametrize("eta", ETAS)
+def test_no_causal_model_meets_two_percent_over_1_500_hz(eta):
+    """The issue's target (magnitude and loss factor within 2 % of K (1 + i eta) over 1-500 Hz)
+    is beyond any passive ladder: a denser grid of relaxation times (6 per decade, two decades
+    beyond the band) and no floor on the static stiffness still leave the minimax error above
+    the Kramers-Kronig estimate's order, and far above 2 %."""
+    from scipy.optimize import linprog
+    f = np.logspace(0, math.log10(500), 200)
+    fr = np.logspace(-2, math.log10(5e4), 6 * 7 + 1)
+    tau = 1 / (2 * math.pi * fr)
+    x = 2j * math.pi * f[:, None] * tau
+    B = np.concatenate([np.ones((f.size, 1)), x / (1 + x)], axis=1)
+    one = np.ones((f.size, 1))
+    A = np.vstack([np.hstack([B.real, -one]), np.hstack([-B.real, -one]),
+                   np.hstack([B.imag, -eta * one]), np.hstack([-B.imag, -eta * one])])
+    b = np.concatenate([np.full(f.size, 1.0), np.full(f.size, -1.0), np.full(f.size, eta),
+                        np.full(f.size, -eta)])
+    res = linprog(np.r_[np.zeros(B.shape[1]), 1.0], A_ub=A, b_ub=b,
+                  bounds=[(0, None)] * (B.shape[1] + 1), method="highs")
+    assert res.success
+    assert res.x[-1] > 0.02
+    assert res.x[-1] > 0.2 * rubber.causal_storage_rise(eta)
+
+
+def _hysteretic(eta=0.3, track="rigid", **kw):
+    p = Parameters()
+    design = {"Km1": p.Km1, "Km2": p.Km2, "eta1": eta, "eta2": eta}
+    over = mounts.to_parameters("elastomer", design, p, mount_model="hysteretic")[0]
+    visc = mounts.to_parameters("elastomer", design, p)[0]
+    return (Scenario(params=p.replace(**over), mount_model="hysteretic", track=track, **kw),
+            Scenario(params=p.replace(**visc), track=track, **kw))
+
+
+NAMES = ("motor1_z_acc", "motor1_pitch_acc", "frame1_z_acc", "motor1_km1_force", "motor1_km2_force")
+
+
+def test_spectral_exact_is_the_viscous_hanger_of_each_frequency():
+    """At f, K (1 + i eta) is the dynamic stiffness of a viscous hanger with Cm = eta K / (2 pi f):
+    the unchanged modal path with that Cm gives every PSD (forces too) the rubber gives."""
+    sc, _ = _hysteretic(0.3, "ballasted")
+    f = np.array([2.0, 14.0, 25.0, 47.0])
+    got = psd(sc, f, NAMES)
+    for j, fj in enumerate(f):
+        c = 0.3 * 1e6 / (2 * math.pi * fj)
+        ref = psd(Scenario(params=Parameters().replace(Cm1=c, Cm2=c)), fj, NAMES)
+        for k in NAMES:
+            assert got[k][j] == pytest.approx(ref[k][0], rel=1e-8), (k, fj)
+
+
+def test_rubber_without_loss_is_the_viscous_model():
+    """eta = 0 with the viscous Cm: the direct solve per frequency gives the modal path's numbers."""
+    p = Parameters().replace(Cm1=700.0, Cm2=400.0)
+    a = spectral_solve(Scenario(params=p, track="rigid")).metrics()
+    b = spectral_solve(Scenario(params=p, track="rigid", mount_model="hysteretic")).metrics()
+    for k in ("motor1_z_acc_rms", "motor1_pitch_acc_rms", "frame1_z_acc_rms", "motor1_km1_force_std"):
+        assert b[k] == pytest.approx(a[k], rel=1e-6), k
+
+
+def test_newmark_ladder_matches_the_fitted_ladder_in_the_frequency_domain():
+    """The Newmark engine's internal variables against the spectral engine's response to the same
+    realisation with the same ladder (warped to the step): the time integration alone (measured
+    0.0-0.3 %); and the eta = 0.3 design's Km1 force against its viscous stand-in's differs on
+    Newmark by what the transfer functions predict."""
+    hyst, visc = _hysteretic(0.3, "rigid", duration=2.0, discard=0.5)
+    keep = lambda r: r.t >= 0.5 - 1e-12   # noqa: E731
+    rh = simulate(hyst, engine="newmark", progress=False)
+    nm = {k: float(np.sqrt(np.mean(rh.signal(k)[keep(rh)] ** 2))) for k in NAMES}
+    ref = paired_rms(hyst, 0, NAMES, warp=True, hysteretic="fitted")
+    for k in NAMES:
+        assert nm[k] == pytest.approx(ref[k], rel=0.01), k
+    rv = simulate(visc, engine="newmark", progress=False)
+    f_visc = float(np.sqrt(np.mean(rv.signal("motor1_km1_force")[keep(rv)] ** 2)))
+    predicted = ref["motor1_km1_force"] / paired_rms(visc, 0, ["motor1_km1_force"], warp=True)["motor1_km1_force"]
+    assert nm["motor1_km1_force"] / f_visc == pytest.approx(predicted, rel=0.01)
+    assert abs(predicted - 1) > 0.02        # the two hangers do differ
+
+
+def test_exact_and_fitted_and_viscous_differ_as_documented():
+    """docs/mounts.md: on the rigid track the fitted ladder gives the eta = 0.3 design 1.29 x the
+    exact motor pitch and 1.17 x its Km1 force (the viscous stand-in 1.18 x and 1.14 x): the
+    ladder's fit error, not the engines."""
+    hyst, visc = _hysteretic(0.3, "rigid")
+    ex = spectral_solve(hyst).metrics()
+    ft = spectral_solve(hyst, "fitted").metrics()
+    vi = spectral_solve(visc).metrics()
+    assert ft["motor1_pitch_acc_rms"] / ex["motor1_pitch_acc_rms"] == pytest.approx(1.294, abs=0.005)
+    assert ft["motor1_km1_force_std"] / ex["motor1_km1_force_std"] == pytest.approx(1.166, abs=0.005)
+    assert vi["motor1_pitch_acc_rms"] / ex["motor1_pitch_acc_rms"] == pytest.approx(1.182, abs=0.005)
+    assert vi["motor1_km1_force_std"] / ex["motor1_km1_force_std"] == pytest.approx(1.142, abs=0.005)
+
+
+def test_refusals():
+    with pytest.raises(ParameterError, match="eta1.*mount_model='hysteretic'"):
+        Scenario(params=Parameters().replace(eta1=0.2))
+    with pytest.raises(ParameterError, match="mount_model"):
+        Scenario(mount_model="fractional")
+    with pytest.raises(ParameterError, match="eta2.*\\[0, 1\\]"):
+        Scenario(params=Parameters().replace(eta2=1.5), mount_model="hysteretic")
+    with pytest.raises(ParameterError, match="exudyn engine has the viscous hangers only"):
+        simulate(Scenario(mount_model="hysteretic", duration=0.05, track="rigid"), engine="exudyn")
+
+
+def test_evaluate_and_the_cli_map_an_elastomer_design_to_rubber(capsys):
+    from envs import evaluate
+    from mbs.cli import main
+    hyst, _ = _hysteretic(0.3, "rigid")
+    tpl = Scenario(track="rigid", mount_model="hysteretic")
+    design = {"Km1": 1e6, "Km2": 1e6, "eta1": 0.3, "eta2": 0.3}
+    ev = evaluate(design, scenario=tpl, engine="spectral", mount="elastomer", all_metrics=True)
+    direct = spectral_solve(hyst).metrics()
+    assert ev.metrics["motor1_pitch_acc_rms"] == pytest.approx(direct["motor1_pitch_acc_rms"], rel=1e-9)
+    assert ev.inputs["mount"]["mount_model"] == "hysteretic"
+    assert main(["simulate", "--engine", "spectral", "--track", "rigid", "--mount", "elastomer",
+                 "--mount-model", "hysteretic", "--set", "eta1=0.3", "--set", "eta2=0.3"]) == 0
+    out = capsys.readouterr().out
+    pitch = [line for line in out.splitlines() if "motor1 pitch acc" in line][0]
+    assert float(pitch.split()[-2]) == pytest.approx(direct["motor1_pitch_acc_rms"], rel=1e-3)
