@@ -21,8 +21,9 @@ model, and no passive ladder, keeps both the magnitude and the loss factor of K 
 within 2 % over 1-500 Hz: the fit below (the minimax over FIT_BAND_HZ of the storage and loss
 errors relative to K and eta K, a linear programme over a fixed grid of relaxation times, 3 per
 decade) is the closest a passive
-ladder gets, and ``fit_errors`` states how close (docs/mounts.md: 3-31 % over 1-500 Hz for eta
-0.05-0.3, and what that does to the responses).
+ladder gets, and ``fit_errors`` states how close (docs/mounts.md: largest magnitude errors
+8-34 %, loss factor errors 17-48 % over 1-500 Hz for eta 0.05-0.3, and what that does to the
+responses).
 """
 from __future__ import annotations
 
