@@ -245,7 +245,7 @@ METRICS: list[Metric] = [
             "max |e| / g0 over both bearing planes", TIME_ONLY),
     _metric("motor{i}_air_gap_min", "m", "air gap", "rotor", "g0 - max |e|", TIME_ONLY),
     *_stats("motor{i}_bearing_{bearing}_force", rms=TIME_ONLY, max=TIME_ONLY, std=SPECTRAL_ONLY),
-    *_dels("motor{i}_bearing_{bearing}_force", TIME_ONLY, "rainflow"),
+    *_dels("motor{i}_bearing_{bearing}_force", BOTH, "rainflow (time, steady state), Dirlik (spectral)"),
     _metric("motor{i}_bearing_{bearing}_equivalent_load", "N", "bearing equivalent load", "rotor",
             "ISO 281 P_eq = (mean |F_static + F|^(10/3))^(3/10)", TIME_ONLY),
     _metric("motor{i}_bearing_P_eq", "N", "bearing equivalent load", "rotor",
@@ -330,6 +330,14 @@ def spectral_key(signal: str) -> str:
     """The metric key of the spectral engine's statistic of ``signal``: forces by their
     standard deviation about the static load ('_std'), everything else by its RMS."""
     return f"{signal}_std" if signal.endswith("_force") else f"{signal}_rms"
+
+
+def has_dels(force: str, engine_kind: str) -> bool:
+    """True if the catalogue declares the damage-equivalent loads ``{force}_del`` and
+    ``_del_m3`` for engines of kind ``engine_kind``: the hanger forces and, with a separate
+    rotor, its bearing forces (the spectral engine computes them for exactly these)."""
+    entry = lookup(force + "_del")
+    return entry is not None and entry.quantity == "damage-equivalent load" and engine_kind in entry.engines
 
 
 def is_spectral_signal(name: str) -> bool:

@@ -7,7 +7,7 @@ import numpy as np
 
 from ...excitation import irregularity
 from ...analysis import motor_health
-from ...analysis.outputs import spectral_key
+from ...analysis.outputs import SPECTRAL, has_dels, spectral_key
 from ...util.cache import BoundedCache
 from ...util.errors import ParameterError
 from ...physics.parameters import plausibility_warnings
@@ -201,14 +201,16 @@ def _vehicle_of(sc: Scenario, symbols: tuple):
 
 
 def _metric_keys(sc: Scenario, lin):
-    """({RMS / std key: output name}, {hanger DEL key: force name}, static sag keys) of ``sc`` on
+    """({RMS / std key: output name}, {DEL key: force name}, static sag keys) of ``sc`` on
     ``lin`` (kept per vehicle and its other parameters: the same for every design of a search).
-    The DELs are Dirlik's on the force PSD, the sags statics (lever arms and K)."""
+    The DELs (hangers and rotor bearings, outputs.has_dels) are Dirlik's on the force PSD, the
+    sags statics (lever arms and K)."""
     def compute():
         names = output_names(sc, lin)
-        dels = {n + suffix: n for n in names if motor_health.is_hanger_force(n)
+        dels = {n + suffix: n for n in names if has_dels(n, SPECTRAL)
                 for suffix in motor_health.DEL_SUFFIX.values()}
-        sag_keys = list(motor_health.static_sag(sc.params)) if dels else []
+        hangers = any(motor_health.is_hanger_force(n) for n in names)
+        sag_keys = list(motor_health.static_sag(sc.params)) if hangers else []
         return {spectral_key(n): n for n in names}, dels, sag_keys
     return _KEYS.get_for(lin, compute, key=other_values(sc.params, lin.symbols))
 

@@ -56,10 +56,12 @@ class SpectralResult:
         m = {}
         for name in self.spectra:
             m[outputs.spectral_key(name)] = math.sqrt(self.variance(name))
-        hangers = [name for name in self.spectra if motor_health.is_hanger_force(name)]
-        if hangers:                      # all hangers' DELs in one vectorised call
-            for suffix, v in self.force_dels(hangers).items():
-                m.update({name + suffix: float(x) for name, x in zip(hangers, v)})
+        # the hangers' and the rotor bearings' DELs (outputs.has_dels) in one vectorised call
+        del_forces = [name for name in self.spectra if outputs.has_dels(name, outputs.SPECTRAL)]
+        if del_forces:
+            for suffix, v in self.force_dels(del_forces).items():
+                m.update({name + suffix: float(x) for name, x in zip(del_forces, v)})
+        if any(motor_health.is_hanger_force(name) for name in self.spectra):
             from types import SimpleNamespace     # the values only: no Parameters validation
             m.update({k: float(v) for k, v in
                       motor_health.static_sag(SimpleNamespace(**self.inputs["params"]),
