@@ -95,6 +95,8 @@ def _motor_health_rows() -> tuple:
     for tag in ("outer", "inner"):
         rows += [Row(f"bearing {tag} force RMS", "N", (f"motor{{c}}_bearing_{tag}_force_rms",),
                      when="rotor"),
+                 Row(f"bearing {tag} DEL m=5", "N", (f"motor{{c}}_bearing_{tag}_force_del",),
+                     when="rotor", hide_empty=True),
                  Row(f"bearing {tag} P_eq ISO 281", "N",
                      (f"motor{{c}}_bearing_{tag}_equivalent_load",), when="rotor")]
     rows += [Row("coupling force RMS", "N", ("motor{c}_coupling_force_rms",), when="rotor"),
