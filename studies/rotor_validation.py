@@ -18,7 +18,7 @@
    (the engine's own ``motor{i}_bearing_{outer,inner}_force_del``, in steady state), records of
    ``--duration`` s, for the rotor cases of DEL_CASES.
 
-Writes rotor_validation.json and rotor_validation.md in --out.
+Writes rotor_validation.json, rotor_validation.md and rotor_validation.png in --out.
 """
 from __future__ import annotations
 
@@ -140,6 +140,49 @@ def _summary(values) -> dict:
     return {"median_abs_pct": float(np.median(a)), "max_abs_pct": float(a.max())}
 
 
+def plot(report: dict, out: str) -> str:
+    """rotor_validation.png: the ensemble deviations per output and speed with three standard
+    errors as bars, and the bearing DELs' Dirlik error against rainflow (Newmark and linear)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 5.5), constrained_layout=True,
+                                 gridspec_kw={"width_ratios": [1.6, 1]})
+    speeds = list(report["ensemble"])
+    names = list(report["ensemble"][speeds[0]])
+    y = np.arange(len(names))
+    for k, v in enumerate(speeds):
+        e = report["ensemble"][v]
+        ax.errorbar([100 * e[n]["deviation"] for n in names], y + 0.25 * (k - 1),
+                    xerr=[300 * e[n]["rel_se"] for n in names], fmt="o", ms=4, capsize=2,
+                    label=f"{v} km/h")
+    ax.axvline(0, color="0.5", lw=0.8)
+    ax.set_yticks(y, names, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlabel("spectral / mean of Newmark - 1 [%]  (bars: 3 standard errors)")
+    ax.set_title(f"ballasted track, {report['seeds']} seeds of 8 s")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    cases = list(dict.fromkeys(r["case"] for r in report["dels"]))
+    for k, case in enumerate(cases):
+        rows = [r for r in report["dels"] if r["case"] == case]
+        c = f"C{k}"
+        bx.semilogx([r["rainflow Newmark N"] for r in rows], [r["Dirlik/Newmark - 1 %"] for r in rows],
+                    "o", ms=5, color=c, label=case)
+        bx.semilogx([r["rainflow linear N"] for r in rows], [r["Dirlik/linear - 1 %"] for r in rows],
+                    "o", ms=7, mfc="none", color=c)
+    bx.axhline(0, color="0.5", lw=0.8)
+    bx.set_xlabel("rainflow DEL [N]")
+    bx.set_ylabel("Dirlik / rainflow - 1 [%]  (filled: Newmark, open: linear response)")
+    bx.set_title(f"rotor bearing DELs (m = 5 and 3), {report['del_record_s']:g} s records")
+    bx.legend(fontsize=7)
+    bx.grid(alpha=0.3, which="both")
+    path = os.path.join(out, "rotor_validation.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/motor_rotor")
@@ -193,6 +236,7 @@ def main(argv=None):
         fh.write(text)
     os.replace(tmp, os.path.join(args.out, "rotor_validation.md"))
     print(text)
+    print(f"wrote {plot(report, args.out)}", flush=True)
 
 
 if __name__ == "__main__":
