@@ -48,3 +48,16 @@ def test_clearance_is_shown_in_mm():
     row = next(ln for ln in res.summary().splitlines() if "motor1 clearance" in ln)
     assert "[mm]" in row
     assert float(row.split()[-2]) == pytest.approx(1e3 * res.metrics()["motor1_clearance_rms"], rel=1e-3)
+
+
+def test_the_spectral_summary_shows_the_rotor_forces():
+    """The rotor's zero-mean forces: RMS in the time domain, standard deviation (the same number)
+    from the spectral engine; both fill the summary's rows."""
+    from mbs import Scenario, simulate
+    res = simulate(Scenario(motor_rotor="separate"), engine="spectral", progress=False)
+    m = res.metrics()
+    for label, key in (("coupling force RMS", "motor1_coupling_force_std"),
+                       ("magnetic pull RMS", "motor1_ump_force_std"),
+                       ("bearing outer force RMS", "motor1_bearing_outer_force_std")):
+        line = next(l for l in res.summary().splitlines() if l.strip().startswith(label))
+        assert line.split()[-4] == f"{m[key]:.4g}"

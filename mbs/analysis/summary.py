@@ -57,7 +57,7 @@ def _table(title: str, columns, rows) -> list[str]:
 @dataclass(frozen=True)
 class Row:
     """A row of the summary: ``keys`` are metric keys, one per column, or one template with
-    ``{c}`` for the section's column values; values are converted from the catalogue's SI unit
+    ``{c}`` for the section's column values (``a|b``: the first key the result has); values are converted from the catalogue's SI unit
     to ``unit`` (shown in brackets unless the section's title has it). ``repeat``: one row per
     index ``{i}`` (1-4) or ``{j}`` (1-2) in the label and keys. ``when``: a condition of the run
     (_CONDITIONS); ``hide_empty``: left out when every value is None; ``times_g0``: the value
@@ -93,14 +93,14 @@ def _motor_health_rows() -> tuple:
                 when="rotor"),
             Row("air gap min", "mm", ("motor{c}_air_gap_min",), when="rotor")]
     for tag in ("outer", "inner"):
-        rows += [Row(f"bearing {tag} force RMS", "N", (f"motor{{c}}_bearing_{tag}_force_rms",),
+        rows += [Row(f"bearing {tag} force RMS", "N", (f"motor{{c}}_bearing_{tag}_force_rms|motor{{c}}_bearing_{tag}_force_std",),
                      when="rotor"),
                  Row(f"bearing {tag} DEL m=5", "N", (f"motor{{c}}_bearing_{tag}_force_del",),
                      when="rotor", hide_empty=True),
                  Row(f"bearing {tag} P_eq ISO 281", "N",
                      (f"motor{{c}}_bearing_{tag}_equivalent_load",), when="rotor")]
-    rows += [Row("coupling force RMS", "N", ("motor{c}_coupling_force_rms",), when="rotor"),
-             Row("magnetic pull RMS", "N", ("motor{c}_ump_force_rms",), when="rotor"),
+    rows += [Row("coupling force RMS", "N", ("motor{c}_coupling_force_rms|motor{c}_coupling_force_std",), when="rotor"),
+             Row("magnetic pull RMS", "N", ("motor{c}_ump_force_rms|motor{c}_ump_force_std",), when="rotor"),
              # the default g0 is a placeholder (the paper gives none): the displacement itself
              Row("|zm-zw|/g0 max, g0 {g0_mm:g} mm", "-", ("motor{c}_air_gap_ratio_max",),
                  when="g0_given", hide_empty=True),
@@ -172,6 +172,10 @@ def _row_values(row: Row, section: Section, m: dict, params: Parameters, index: 
         keys = [k if k is None else k.replace(f"{{{row.repeat}}}", str(index)) for k in keys]
     values = []
     for key in keys:
+        # "a|b": the first of the keys a result has (a zero-mean force: its RMS in the time
+        # domain, its standard deviation, the same number, from the spectral engine)
+        key = None if key is None else next((k for k in key.split("|") if m.get(k) is not None),
+                                            None)
         v = None if key is None else m.get(key)
         if v is not None:
             si = "m" if row.times_g0 else (outputs.unit_of(key) or "-")
