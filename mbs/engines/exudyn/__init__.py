@@ -55,23 +55,25 @@ from .system import (ABSOLUTE_TOLERANCE, KINEMATICS, NEWTON_OPTIONS, Accelerated
                      ExudynSystem, residual_resolution)
 
 
-def build_system(scenario, kinematics: str = "exact") -> ExudynSystem:
+def build_system(scenario, kinematics: str = "exact", contact: str = "object") -> ExudynSystem:
     """The Exudyn model of a Scenario (mbs.physics.scenario.Scenario), ready to extend and to
     solve by ``system.solve()`` or Exudyn's ``SolveDynamic(system.settings)``.
 
     kinematics: "exact" (default: native Cartesian spring-dampers between the attachment markers
     of the geometrically exact rigid bodies) or "small-angle" (the other engines' kinematics:
-    the suspension as one spring-damper object over the bodies' coordinates); docs/exudyn.md."""
+    the suspension as one spring-damper object over the bodies' coordinates); contact: "object"
+    (default: one generic object, the accelerated Newton path) or "connector" (Exudyn
+    connectors with Force sensors, Exudyn's own Newton); docs/exudyn.md."""
     from ...physics.scenario import build
-    return ExudynSystem(build(scenario), kinematics)
+    return ExudynSystem(build(scenario), kinematics, contact)
 
 
 def solve(model, progress: bool = True, newton: str = "accelerated", solution_file=None,
-          sensors_dir=None, kinematics: str = "exact"):
+          sensors_dir=None, kinematics: str = "exact", contact: str = "object"):
     """Integrate a CoupledModel in Exudyn. Returns (q, qd, qdd, P, zr) like the Newmark engine."""
     if newton not in NEWTON_OPTIONS:
         raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
-    system = ExudynSystem(model, kinematics)
+    system = ExudynSystem(model, kinematics, contact)
     try:
         if sensors_dir is not None:
             system.add_output_sensors(sensors_dir)

@@ -152,9 +152,10 @@ class ModelItems:
     (``coord_offset``: the equilibrium value for body coordinates, whose reference it is).
     """
 
-    def __init__(self, exu, mbs, model, kinematics: str = "exact"):
+    def __init__(self, exu, mbs, model, kinematics: str = "exact", contact: str = "object"):
         self.exu, self.mbs, self.model = exu, mbs, model
         self.kinematics = kinematics
+        self.contact = contact
         self.p = model.scenario.params
         self.h = model.scenario.dt
         self.items: dict[str, int] = {}
@@ -179,7 +180,10 @@ class ModelItems:
         self._add_unbalance()
         self._add_track()
         if self.has_contact:
-            self._add_contact()
+            if contact == "connector":
+                self._add_contact_connectors()
+            else:
+                self._add_contact()
             self._add_rail_graphics()
         self._add_longitudinal_supports()
         self.load_step(0)
@@ -525,6 +529,78 @@ class ModelItems:
             massMatrix=_triplets(exu, [], [], [], n_int), forceVector=[0.0] * n_int,
             jacobianUserFunction=jacobian))
 
+    def _add_contact_connectors(self):
+        """The wheel-rail contact as Exudyn connectors (contact="connector"): a node
+        ``rail_contact_points`` with the rail's Exudyn displacement under each wheel (y up,
+        v_w = -sum_k Z[w, k] u_k), tied to the rail modes by one ``ObjectConnectorCoordinateVector``
+        ``rail_contact_constraint`` (Z v-row weights: the mode shapes under the wheels, set per
+        step), and per wheel an ``ObjectConnectorCoordinateSpringDamper`` ``wheel_rail<w>``
+        between the wheel's coordinate and v_w whose spring force user function is the Hertz
+        law of the compression delta_w = v_w - y_w - zv_w (its offset zv_w, the irregularity
+        minus the wheel's static height, set per step). Exudyn's constraint makes the rail take
+        -Z^T P; the connectors have Force sensors."""
+        from exudyn.itemInterface import (MarkerNodeCoordinate, MarkerNodeCoordinates,
+                                          NodeGenericODE2, ObjectConnectorCoordinateSpringDamper,
+                                          ObjectConnectorCoordinateVector)
+        from ...physics.contact import hertz_force
+        mbs, veh, items = self.mbs, self.model.vehicle, self.items
+        if self.track is None:
+            raise ValueError('contact="connector" needs a track window (a flexible track); '
+                             'the rigid track has no rail coordinates to connect to')
+        wheel_names = [veh.names[int(np.argmax(row))] for row in veh.wheel]
+        self.wsign = np.array([self.coord_map[n][2] for n in wheel_names])
+        if np.any(self.wsign != -1.0):
+            raise ValueError("the wheel coordinates must point up (Exudyn y) for the connectors")
+        self.wheel_z0 = np.array([self.coord_offset.get(n, 0.0) for n in wheel_names])
+        self.wheel_names = wheel_names
+        NM = self.NM
+        self.w_loc = np.arange(NM, NM + 4, dtype=np.int64)
+        self.r_loc = np.arange(NM, dtype=np.int64)
+        # the rail under the wheels at the initial state: the constraint holds from t = 0
+        self.load_step(0)
+        u_rail0 = np.asarray(mbs.GetNodeParameter(self.track.nodes[0], "initialCoordinates"))
+        v0 = -(self.cache["Z"] @ u_rail0)
+        nd = mbs.AddNode(NodeGenericODE2(name="rail_contact_points", numberOfODE2Coordinates=4,
+                                         referenceCoordinates=[0.0] * 4,
+                                         initialCoordinates=list(v0),
+                                         initialCoordinates_t=[0.0] * 4))
+        items["rail_contact_points"] = nd
+        m_rail = mbs.AddMarker(MarkerNodeCoordinates(name="rail_modes_coordinates",
+                                                     nodeNumber=self.track.nodes[0]))
+        m_pts = mbs.AddMarker(MarkerNodeCoordinates(name="rail_contact_points_coordinates",
+                                                    nodeNumber=nd))
+        items["rail_modes_coordinates"], items["rail_contact_points_coordinates"] = m_rail, m_pts
+        # Exudyn's constraint S0 u - S1 v = 0 with S0 = Z (set per step), S1 = -I: v = -Z u
+        items["rail_contact_constraint"] = mbs.AddObject(ObjectConnectorCoordinateVector(
+            name="rail_contact_constraint", markerNumbers=[m_rail, m_pts],
+            scalingMarker0=self.cache["Z"].copy(), scalingMarker1=-np.eye(4)))
+        G = self.model.G
+
+        def hertz(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, offset):
+            return hertz_force(deltaL - offset, G)
+        self.contact_spring = hertz
+        self.contact_connectors = []
+        for w, n in enumerate(wheel_names):
+            nd_w, j, _ = self.coord_map[n]
+            m_w = mbs.AddMarker(MarkerNodeCoordinate(name=f"{n}_contact_coordinate",
+                                                     nodeNumber=nd_w, coordinate=j))
+            m_v = mbs.AddMarker(MarkerNodeCoordinate(name=f"rail_contact_point{w + 1}",
+                                                     nodeNumber=nd, coordinate=w))
+            items[f"{n}_contact_coordinate"], items[f"rail_contact_point{w + 1}"] = m_w, m_v
+            con = mbs.AddObject(ObjectConnectorCoordinateSpringDamper(
+                name=f"wheel_rail{w + 1}", markerNumbers=[m_w, m_v],
+                offset=float(self.cache["zv"][w]), springForceUserFunction=hertz))
+            items[f"wheel_rail{w + 1}"] = con
+            self.contact_connectors.append(con)
+
+    def _push_contact_data(self):
+        """The step's mode shapes under the wheels and compression offsets into the connector
+        items (contact="connector")."""
+        mbs, c = self.mbs, self.cache
+        mbs.SetObjectParameter(self.items["rail_contact_constraint"], "scalingMarker0", c["Z"])
+        for con, zv in zip(self.contact_connectors, c["zv"]):
+            mbs.SetObjectParameter(con, "offset", float(zv))
+
     def _add_rail_graphics(self):
         """The rail drawn as its deflected line under the window, at the scale of the bodies,
         from the state being shown (its time gives the window's position)."""
@@ -592,6 +668,8 @@ class ModelItems:
         kn.load_contact(m.xi[k], m.zv[k], self.wheel_z0, *self._window, c["Z"], c["zv"])
         c["k"] = k
         c["t"] = k * self.h
+        if getattr(self, "contact_connectors", None):
+            self._push_contact_data()
 
 
 _COLOR = {"carbody": [0.55, 0.7, 0.9, 1.0], "frame": [0.9, 0.6, 0.3, 1.0],

@@ -19,6 +19,10 @@ from .items import HEIGHT
 from ...physics.vehicle import body_kind, body_of
 
 NEWTON_OPTIONS = ("accelerated", "exudyn")
+# the wheel-rail contact: one generic object over [rail modes, wheels] whose forceVector the
+# engine sets (default; the accelerated path), or Exudyn connectors (a constraint to contact
+# points on the rail and a Hertz spring per wheel; Exudyn's own Newton only)
+CONTACT_OPTIONS = ("object", "connector")
 KINEMATICS = ("exact", "small-angle")   # suspension elements: native connectors between
                                         # markers (default), or the model's small-angle matrix
 PROGRESS_EVERY = 500          # steps between progress-bar updates
@@ -85,14 +89,20 @@ class ExudynSystem:
     equilibrium); the system is kept after a run (its sensors hold their data).
     """
 
-    def __init__(self, model, kinematics: str = "exact"):
+    def __init__(self, model, kinematics: str = "exact", contact: str = "object"):
         import exudyn as exu
         if kinematics not in KINEMATICS:
             raise ParameterError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
+        if contact not in CONTACT_OPTIONS:
+            raise ParameterError(f"contact must be one of {CONTACT_OPTIONS}, got {contact!r}")
+        if contact == "connector" and model.track is None:
+            raise ParameterError('contact="connector" needs a flexible track (the rigid track '
+                                 'has no rail coordinates to connect to); use contact="object"')
+        self.contact = contact
         self.exu, self.model, self.scenario = exu, model, model.scenario
         self.SC = exu.SystemContainer()
         self.mbs = self.SC.AddSystem()
-        self.build = ModelItems(exu, self.mbs, model, kinematics)
+        self.build = ModelItems(exu, self.mbs, model, kinematics, contact)
         self.kinematics = kinematics
         self.items = self.build.items
         _side_view(self.SC, model.scenario.params)
@@ -128,6 +138,11 @@ class ExudynSystem:
                                sd.GetODE2Coordinates_t(INIT).copy())
         contact = self.items.get("wheel_rail_contact")
         self._item_skip = {("object", int(contact)): ("forceVector",)} if contact is not None else {}
+        if self.build.contact == "connector" and self.build.has_contact:
+            # the per-step contact data: the mode shapes under the wheels, the offsets
+            self._item_skip[("object", int(self.items["rail_contact_constraint"]))] = ("scalingMarker0",)
+            for con in self.build.contact_connectors:
+                self._item_skip[("object", int(con))] = ("offset",)
         self._items0 = checks.item_snapshot(self.mbs, self._item_skip)
         self._released = False
 
@@ -373,6 +388,7 @@ class ExudynSystem:
         """
         from ...util.progress import PROGRESS_MIN_STEPS
         _check_newton(newton)               # before any sensor is added
+        newton = self._newton_for_contact(newton)
         self._check_alive()
         changed = checks.settings_changes(self.settings, self.simulation_settings("exudyn"))
         if changed and newton == "accelerated":
@@ -392,9 +408,17 @@ class ExudynSystem:
     def run(self, newton="accelerated", progress=False, solution_file=None):
         """Integrate; returns (q, qd, qdd, P, zr) in the model's vehicle coordinates."""
         _check_newton(newton)
+        newton = self._newton_for_contact(newton)
         self._check_alive()
         self._run_checked(newton, progress, solution_file, SOLUTION_PERIOD)
         return self._histories()
+
+    def _newton_for_contact(self, newton: str) -> str:
+        """contact="connector" runs on Exudyn's own Newton: its constraint has Lagrange
+        multipliers, which the accelerated update does not treat."""
+        if self.contact == "connector" and self.build.has_contact and newton == "accelerated":
+            return "exudyn"
+        return newton
 
     def _histories(self, model=None, m: int = 1):
         """Copies of the recorded (q, qd, qdd, P, zr) at every m-th step (a run Exudyn took at m
@@ -447,6 +471,12 @@ class ExudynSystem:
         the pre-residual function) see. Kept so between runs."""
         b = self.build
         if not b.has_contact:
+            return
+        if b.contact == "connector":
+            # the connectors take the data of t = 0 (what the initial accelerations see) and
+            # keep them until the next run's first step
+            b.load_step(0)
+            self._contact_state = "initial"
             return
         k = b.cache["k"]
         b.at(0.0)
