@@ -1,0 +1,52 @@
+"""The wheel-rail contact as Exudyn connectors (build_system(sc, contact="connector"),
+docs/exudyn.md): the same model as the generic contact object, so the same Result as the
+Newmark engine, and a Force sensor on each wheel's Hertz connector."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mbs import ParameterError, Scenario, simulate
+
+exudyn = pytest.importorskip("exudyn")
+
+from mbs.engines.exudyn import build_system  # noqa: E402
+from tests.test_exudyn import check_against  # noqa: E402
+
+SC = Scenario(duration=0.1)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    ref = simulate(SC, engine="newmark", progress=False)
+    system = build_system(SC, kinematics="small-angle", contact="connector")
+    mbs, it = system.mbs, system.items
+    sensors = [mbs.AddSensor(exudyn.itemInterface.SensorObject(
+        objectNumber=it[f"wheel_rail{w}"], storeInternal=True,
+        outputVariableType=exudyn.OutputVariableType.Force)) for w in (1, 2, 3, 4)]
+    res = system.solve(progress=False)
+    forces = np.column_stack([mbs.GetSensorStoredData(s)[:, 1] for s in sensors])
+    stats = dict(system.last_stats)
+    system.release()
+    return ref, res, forces, stats
+
+
+def test_connector_contact_agrees_with_newmark(runs):
+    ref, res, _, stats = runs
+    assert stats["newton"] == "exudyn"        # the constraint's multipliers: Exudyn's Newton
+    check_against(ref, res)                   # every signal, <= 1e-6 nRMS (small-angle)
+
+
+def test_force_sensor_on_each_wheel_rail_connector_is_the_contact_force(runs):
+    _, res, forces, _ = runs
+    # Exudyn's sensor: the connector's spring force (the Hertz law of its user function);
+    # rows per step (the sensor also writes t = 0)
+    assert forces.shape[0] == res.P.shape[0]
+    np.testing.assert_allclose(forces, res.P, rtol=0, atol=1e-6 * np.abs(res.P).max())
+
+
+def test_connector_contact_is_checked():
+    with pytest.raises(ParameterError, match="contact must be one of"):
+        build_system(SC.replace(duration=0.01), contact="spring")
+    with pytest.raises(ParameterError, match="flexible track"):
+        build_system(SC.replace(duration=0.01, track="rigid"), contact="connector")
