@@ -7,7 +7,9 @@ Default case: ballasted track, 250 km/h, 10 s, dt = 0.5 ms, through simulate() (
 included), after a warm-up (numba caches, Exudyn import). Each round times, back to back:
 the Newmark engine, the Exudyn engine's default path (newton="accelerated", native connectors),
 its small-angle suspension (kinematics="small-angle") and, on --exudyn-duration seconds,
-Exudyn's own Newton (newton="exudyn", the path of mbs.SolveDynamic). Ratios are formed per
+Exudyn's own Newton (newton="exudyn", the path of mbs.SolveDynamic) and, where the tree has it,
+the contact as Exudyn connectors (build_system(sc, contact="connector"), also Exudyn's Newton;
+build included as in simulate). Ratios are formed per
 round (the cores are shared: a ratio from one round is what compares), reported as min and
 median over the rounds, with Exudyn's Newton statistics. Runs on any version of the package
 that has simulate() (options it lacks are left out), so that two trees can be compared
@@ -29,11 +31,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))     # the tree this
 from mbs import Scenario, simulate  # noqa: E402
 
 HAS_KINEMATICS = "kinematics" in inspect.signature(simulate).parameters
+try:
+    from mbs.engines.exudyn import build_system as _build_system
+    HAS_CONNECTOR = "contact" in inspect.signature(_build_system).parameters
+except ImportError:         # pragma: no cover - a tree without the Exudyn engine
+    HAS_CONNECTOR = False
 
 
 def wall(sc, **kw) -> float:
     t0 = time.perf_counter()
     simulate(sc, progress=False, **kw)
+    return time.perf_counter() - t0
+
+
+def wall_connector(sc) -> float:
+    from mbs.engines.exudyn import build_system
+    t0 = time.perf_counter()
+    system = build_system(sc, contact="connector")
+    system.solve(progress=False)
+    system.release()
     return time.perf_counter() - t0
 
 
@@ -44,6 +60,11 @@ def newton_stats(sc) -> dict:
         system = build_system(sc)
         system.solve(newton=newton, progress=False)
         out[newton] = dict(system.last_stats)
+        system.release()
+    if HAS_CONNECTOR:
+        system = build_system(sc, contact="connector")
+        system.solve(progress=False)
+        out["connector"] = dict(system.last_stats)
         system.release()
     return out
 
@@ -65,11 +86,13 @@ def main(argv=None):
     warm = Scenario(duration=0.05)
     for kw in ({"engine": "newmark"}, {"engine": "exudyn"}, {"engine": "exudyn", "newton": "exudyn"}):
         simulate(warm, progress=False, **kw)
+    if HAS_CONNECTOR:
+        wall_connector(warm)
 
     sc = Scenario(speed_kmh=args.speed, duration=args.duration)
     short = sc.replace(duration=args.exudyn_duration)
     rows = {"newmark": [], "exudyn": [], "exudyn_small_angle": [], "newmark_short": [],
-            "exudyn_newton": []}
+            "exudyn_newton": [], "exudyn_connector": []}
     for _ in range(args.rounds):
         rows["newmark"].append(wall(sc, engine="newmark"))
         rows["exudyn"].append(wall(sc, engine="exudyn"))
@@ -77,6 +100,8 @@ def main(argv=None):
             rows["exudyn_small_angle"].append(wall(sc, engine="exudyn", kinematics="small-angle"))
         rows["newmark_short"].append(wall(short, engine="newmark"))
         rows["exudyn_newton"].append(wall(short, engine="exudyn", newton="exudyn"))
+        if HAS_CONNECTOR:
+            rows["exudyn_connector"].append(wall_connector(short))
     r = args.rounds
     ratio = {
         "exudyn_over_newmark": summary([rows["exudyn"][i] / rows["newmark"][i] for i in range(r)]),
@@ -85,6 +110,12 @@ def main(argv=None):
             (rows["exudyn_newton"][i] / short.steps) / (rows["exudyn"][i] / sc.steps)
             for i in range(r)]),
     }
+    if HAS_CONNECTOR:
+        ratio["connector_over_default"] = summary([
+            (rows["exudyn_connector"][i] / short.steps) / (rows["exudyn"][i] / sc.steps)
+            for i in range(r)])
+        ratio["connector_over_exudyn_newton"] = summary([
+            rows["exudyn_connector"][i] / rows["exudyn_newton"][i] for i in range(r)])
     if HAS_KINEMATICS:
         ratio["small_angle_over_newmark"] = summary(
             [rows["exudyn_small_angle"][i] / rows["newmark"][i] for i in range(r)])
@@ -102,7 +133,7 @@ def main(argv=None):
     for k, v in ratio.items():
         print(f"  {k:28s} min {v['min']:.2f}, median {v['median']:.2f}")
     for newton, st in out["newton_stats"].items():
-        print(f"  newton={newton}: {st['newton_iterations'] / st['steps']:.2f} iterations per "
+        print(f"  {newton}: {st['newton_iterations'] / st['steps']:.2f} iterations per "
               f"step, {st['jacobians']} Jacobian(s) in {st['steps']} steps")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))

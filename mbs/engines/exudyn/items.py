@@ -156,6 +156,7 @@ class ModelItems:
         self.exu, self.mbs, self.model = exu, mbs, model
         self.kinematics = kinematics
         self.contact = contact
+        self.contact_connectors = []    # the wheel-rail connectors (contact="connector")
         self.p = model.scenario.params
         self.h = model.scenario.dt
         self.items: dict[str, int] = {}
@@ -579,7 +580,6 @@ class ModelItems:
         def hertz(mbs_, t, item, deltaL, deltaL_t, stiffness, damping, offset):
             return hertz_force(deltaL - offset, G)
         self.contact_spring = hertz
-        self.contact_connectors = []
         for w, n in enumerate(wheel_names):
             nd_w, j, _ = self.coord_map[n]
             m_w = mbs.AddMarker(MarkerNodeCoordinate(name=f"{n}_contact_coordinate",
@@ -668,7 +668,7 @@ class ModelItems:
         kn.load_contact(m.xi[k], m.zv[k], self.wheel_z0, *self._window, c["Z"], c["zv"])
         c["k"] = k
         c["t"] = k * self.h
-        if getattr(self, "contact_connectors", None):
+        if self.contact_connectors:
             self._push_contact_data()
 
 
