@@ -50,3 +50,16 @@ def test_connector_contact_is_checked():
         build_system(SC.replace(duration=0.01), contact="spring")
     with pytest.raises(ParameterError, match="flexible track"):
         build_system(SC.replace(duration=0.01, track="rigid"), contact="connector")
+
+
+def test_solve_dynamic_on_the_connector_system_gives_the_result_of_solve():
+    sc = SC.replace(duration=0.02)
+    system = build_system(sc, kinematics="small-angle", contact="connector")
+    res = system.solve(progress=False)
+    assert res.inputs["contact"] == "connector"
+    assert res.inputs["exudyn_settings"]["call"] == "system.solve(newton='exudyn')"
+    system.mbs.SolveDynamic(system.settings)        # Exudyn's own call: the same run
+    again = system.result()
+    system.release()
+    for name in ("wheel1_force", "motor1_z_acc", "carbody_z_acc"):
+        np.testing.assert_array_equal(again.signal(name), res.signal(name))

@@ -245,6 +245,7 @@ class ExudynSystem:
         model = self.model if m == 1 else self._model_at(m)
         res = make_result(model, "exudyn", *self._histories(model, m), self._started)
         res.inputs["kinematics"] = self.kinematics
+        res.inputs["contact"] = self.contact
         info = self._run_info
         res.inputs["exudyn_settings"] = dict(info)
         res.inputs["newmark_beta"], res.inputs["newmark_gamma"] = info["newmarkBeta"], info["newmarkGamma"]
@@ -745,7 +746,7 @@ class ExudynSystem:
             self._run_settings = None
             b.mode["jacobian"] = True       # what Exudyn's own calls (SolveDynamic) need
             mbs.SetPreStepUserFunction(self._pre_step)
-            if has_contact:
+            if contact is not None:         # the contact object's (connectors need none)
                 mbs.SetPreNewtonResidualUserFunction(self._pre_residual)
             self._contact_at_initial_state()
         it = solver.it
