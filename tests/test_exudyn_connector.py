@@ -63,3 +63,13 @@ def test_solve_dynamic_on_the_connector_system_gives_the_result_of_solve():
     system.release()
     for name in ("wheel1_force", "motor1_z_acc", "carbody_z_acc"):
         np.testing.assert_array_equal(again.signal(name), res.signal(name))
+
+
+def test_solve_static_on_the_connector_system_keeps_the_equilibrium():
+    system = build_system(SC.replace(duration=0.02), contact="connector")
+    sd = system.mbs.systemData
+    x0 = sd.GetODE2Coordinates(configuration=exudyn.ConfigurationType.Initial).copy()
+    assert exudyn.solver.SolveStatic(system.mbs, showHints=False)
+    # the reference configuration is the static equilibrium (1e-9 m / rad, issue 36)
+    assert np.abs(sd.GetODE2Coordinates() - x0).max() < 1e-9
+    system.release()
