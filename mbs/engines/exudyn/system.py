@@ -23,7 +23,7 @@ NEWTON_OPTIONS = ("accelerated", "exudyn")
 # engine sets (default; the accelerated path), or Exudyn connectors (a constraint to contact
 # points on the rail and a Hertz spring per wheel; Exudyn's own Newton only)
 CONTACT_OPTIONS = ("object", "connector")
-CONNECTOR_RELATIVE_TOLERANCE = 1e-10
+CONNECTOR_RELATIVE_TOLERANCE = 1e-9
 KINEMATICS = ("exact", "small-angle")   # suspension elements: native connectors between
                                         # markers (default), or the model's small-angle matrix
 PROGRESS_EVERY = 500          # steps between progress-bar updates
@@ -356,7 +356,8 @@ class ExudynSystem:
         else:
             # the connectors' modified Newton contracts slowly (the constraint's weights, the
             # mode shapes under the wheels, change every step): 1e-8 left 2.3e-6 nRMS on the
-            # wheelset accelerations over 0.1 s, so it is iterated further
+            # wheelset accelerations over 0.1 s; at 1e-9 and 1e-10 the worst signal is the
+            # same 6.9e-7 (car body bounce), so it is iterated to 1e-9
             nt.relativeTolerance = (CONNECTOR_RELATIVE_TOLERANCE if self.contact == "connector"
                                     else EXUDYN_RELATIVE_TOLERANCE)
             nt.maxIterations = 50
