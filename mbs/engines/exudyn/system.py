@@ -19,6 +19,11 @@ from .items import HEIGHT
 from ...physics.vehicle import body_kind, body_of
 
 NEWTON_OPTIONS = ("accelerated", "exudyn")
+# the wheel-rail contact: one generic object over [rail modes, wheels] whose forceVector the
+# engine sets (default; the accelerated path), or Exudyn connectors (a constraint to contact
+# points on the rail and a Hertz spring per wheel; Exudyn's own Newton only)
+CONTACT_OPTIONS = ("object", "connector")
+CONNECTOR_RELATIVE_TOLERANCE = 1e-9
 KINEMATICS = ("exact", "small-angle")   # suspension elements: native connectors between
                                         # markers (default), or the model's small-angle matrix
 PROGRESS_EVERY = 500          # steps between progress-bar updates
@@ -85,14 +90,20 @@ class ExudynSystem:
     equilibrium); the system is kept after a run (its sensors hold their data).
     """
 
-    def __init__(self, model, kinematics: str = "exact"):
+    def __init__(self, model, kinematics: str = "exact", contact: str = "object"):
         import exudyn as exu
         if kinematics not in KINEMATICS:
             raise ParameterError(f"kinematics must be one of {KINEMATICS}, got {kinematics!r}")
+        if contact not in CONTACT_OPTIONS:
+            raise ParameterError(f"contact must be one of {CONTACT_OPTIONS}, got {contact!r}")
+        if contact == "connector" and model.track is None:
+            raise ParameterError('contact="connector" needs a flexible track (the rigid track '
+                                 'has no rail coordinates to connect to); use contact="object"')
+        self.contact = contact
         self.exu, self.model, self.scenario = exu, model, model.scenario
         self.SC = exu.SystemContainer()
         self.mbs = self.SC.AddSystem()
-        self.build = ModelItems(exu, self.mbs, model, kinematics)
+        self.build = ModelItems(exu, self.mbs, model, kinematics, contact)
         self.kinematics = kinematics
         self.items = self.build.items
         _side_view(self.SC, model.scenario.params)
@@ -128,6 +139,11 @@ class ExudynSystem:
                                sd.GetODE2Coordinates_t(INIT).copy())
         contact = self.items.get("wheel_rail_contact")
         self._item_skip = {("object", int(contact)): ("forceVector",)} if contact is not None else {}
+        if self.build.contact == "connector" and self.build.has_contact:
+            # the per-step contact data: the mode shapes under the wheels, the offsets
+            self._item_skip[("object", int(self.items["rail_contact_constraint"]))] = ("scalingMarker0",)
+            for con in self.build.contact_connectors:
+                self._item_skip[("object", int(con))] = ("offset",)
         self._items0 = checks.item_snapshot(self.mbs, self._item_skip)
         self._released = False
 
@@ -229,6 +245,7 @@ class ExudynSystem:
         model = self.model if m == 1 else self._model_at(m)
         res = make_result(model, "exudyn", *self._histories(model, m), self._started)
         res.inputs["kinematics"] = self.kinematics
+        res.inputs["contact"] = self.contact
         info = self._run_info
         res.inputs["exudyn_settings"] = dict(info)
         res.inputs["newmark_beta"], res.inputs["newmark_gamma"] = info["newmarkBeta"], info["newmarkGamma"]
@@ -337,7 +354,12 @@ class ExudynSystem:
             nt.relativeTolerance = RELATIVE_TOLERANCE
             nt.maxIterations = 30
         else:
-            nt.relativeTolerance = EXUDYN_RELATIVE_TOLERANCE
+            # the connectors' modified Newton contracts slowly (the constraint's weights, the
+            # mode shapes under the wheels, change every step): 1e-8 left 2.3e-6 nRMS on the
+            # wheelset accelerations over 0.1 s; at 1e-9 and 1e-10 the worst signal is the
+            # same 6.9e-7 (car body bounce), so it is iterated to 1e-9
+            nt.relativeTolerance = (CONNECTOR_RELATIVE_TOLERANCE if self.contact == "connector"
+                                    else EXUDYN_RELATIVE_TOLERANCE)
             nt.maxIterations = 50
             nt.maxModifiedNewtonIterations = EXUDYN_MODIFIED_ITERATIONS
         s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
@@ -373,6 +395,7 @@ class ExudynSystem:
         """
         from ...util.progress import PROGRESS_MIN_STEPS
         _check_newton(newton)               # before any sensor is added
+        newton = self._newton_for_contact(newton)
         self._check_alive()
         changed = checks.settings_changes(self.settings, self.simulation_settings("exudyn"))
         if changed and newton == "accelerated":
@@ -392,9 +415,17 @@ class ExudynSystem:
     def run(self, newton="accelerated", progress=False, solution_file=None):
         """Integrate; returns (q, qd, qdd, P, zr) in the model's vehicle coordinates."""
         _check_newton(newton)
+        newton = self._newton_for_contact(newton)
         self._check_alive()
         self._run_checked(newton, progress, solution_file, SOLUTION_PERIOD)
         return self._histories()
+
+    def _newton_for_contact(self, newton: str) -> str:
+        """contact="connector" runs on Exudyn's own Newton: its constraint has Lagrange
+        multipliers, which the accelerated update does not treat."""
+        if self.contact == "connector" and self.build.has_contact and newton == "accelerated":
+            return "exudyn"
+        return newton
 
     def _histories(self, model=None, m: int = 1):
         """Copies of the recorded (q, qd, qdd, P, zr) at every m-th step (a run Exudyn took at m
@@ -447,6 +478,12 @@ class ExudynSystem:
         the pre-residual function) see. Kept so between runs."""
         b = self.build
         if not b.has_contact:
+            return
+        if b.contact == "connector":
+            # the connectors take the data of t = 0 (what the initial accelerations see) and
+            # keep them until the next run's first step
+            b.load_step(0)
+            self._contact_state = "initial"
             return
         k = b.cache["k"]
         b.at(0.0)
@@ -710,7 +747,7 @@ class ExudynSystem:
             self._run_settings = None
             b.mode["jacobian"] = True       # what Exudyn's own calls (SolveDynamic) need
             mbs.SetPreStepUserFunction(self._pre_step)
-            if has_contact:
+            if contact is not None:         # the contact object's (connectors need none)
                 mbs.SetPreNewtonResidualUserFunction(self._pre_residual)
             self._contact_at_initial_state()
         it = solver.it
