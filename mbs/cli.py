@@ -725,8 +725,11 @@ def _receptance(args) -> int:
     points = tuple(dict.fromkeys(p.replace("-", "_") for p in args.points))
     rec = point_receptance(sc, np.geomspace(fmin, fmax, args.n_freq), points)
     r = rec.resonances
+
+    def hz(v):
+        return "none in the band" if v is None else f"{v:.1f} Hz"
     print(f"{args.track} track, {args.rail} rail, eta_r = {sc.params.eta_r:g}: full-track "
-          f"resonance {r['full_track']:.1f} Hz, pinned-pinned {r['pinned_pinned']:.1f} Hz "
+          f"resonance {hz(r['full_track'])}, pinned-pinned {hz(r['pinned_pinned'])} "
           f"(one simply supported span: {r['span_simply_supported']:.1f} Hz)")
     for w in rec.warnings:              # also in the JSON ("warnings", "outside_validity")
         print(f"warning: {w}", file=sys.stderr)

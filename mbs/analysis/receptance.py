@@ -97,12 +97,16 @@ def span_frequency(sc: Scenario) -> float:
     return float(np.sqrt(k[0] / mass[0]) / (2 * np.pi))
 
 
-def _peak(window, x, lo, hi, step=1.0) -> float:
-    """The frequency (Hz) of the largest |H(x, x)| in [lo, hi]: a grid, then a bounded search."""
+def _peak(window, x, lo, hi, step=1.0) -> float | None:
+    """The frequency (Hz) of the largest |H(x, x)| in [lo, hi]: a grid, then a bounded search;
+    None if that largest value is at an end of the band (no resonance there: e.g. a rail on
+    pads damped beyond critical on a rigid support)."""
     from scipy.optimize import minimize_scalar
     grid = np.arange(lo, hi + step / 2, step)
     mag = np.abs(window.receptance_at_rest([x], grid)[:, 0, 0])
     k = int(np.argmax(mag))
+    if k in (0, grid.size - 1):
+        return None
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
     res = minimize_scalar(lambda fr: -np.abs(window.receptance_at_rest([x], [fr])[0, 0, 0]),
                           bounds=(a, b), method="bounded", options={"xatol": 1e-3})
