@@ -694,6 +694,9 @@ def _add_receptance(sub, fmt) -> None:
                      metavar=("FMIN", "FMAX"), help="frequency band (Hz), log-spaced")
     re_.add_argument("--n-freq", type=int, default=800, metavar="N",
                      help="frequencies in the band")
+    re_.add_argument("--speed", type=float, default=None, metavar="KMH",
+                     help="also the moving-load receptance at this speed (0-600 km/h), the "
+                          "spectral engine's: the leading wheel's, averaged over a bay")
     re_.add_argument("--points", nargs="+", choices=("over-support", "mid-span"),
                      default=["over-support", "mid-span"], help="where on the rail")
     _add_set(re_)
@@ -718,12 +721,23 @@ def _receptance(args) -> int:
         raise ParameterError(f"--freq: need 0 < FMIN < FMAX <= 20000 Hz, got {fmin:g} {fmax:g}")
     if not 2 <= args.n_freq <= 100000:
         raise ParameterError(f"--n-freq must be in [2, 100000], got {args.n_freq}")
-    from .analysis.receptance import point_receptance
+    if args.speed is not None and not 0.0 <= args.speed <= 600.0:
+        raise ParameterError(f"--speed: must be in [0, 600] km/h, got {args.speed:g}")
+    from .analysis.receptance import point_receptance, with_moving_load
     kw = {k: v for k, v in (("n_sleepers", args.sleepers), ("n_modes", args.modes)) if v is not None}
     sc = Scenario(params=_params(args), track=args.track, slab_base=args.slab_base or "rigid",
                   rail=args.rail, duration=0.01, **kw)
     points = tuple(dict.fromkeys(p.replace("-", "_") for p in args.points))
-    rec = point_receptance(sc, np.geomspace(fmin, fmax, args.n_freq), points)
+    f = np.geomspace(fmin, fmax, args.n_freq)
+    rec = point_receptance(sc, f, points)
+    if args.speed is not None:
+        from .engines.spectral import receptance as moving
+        print(f"moving-load receptance at {args.speed:g} km/h: impulse runs of the window "
+              f"(cached in {moving.cache_dir()}) ...", file=sys.stderr)
+        sc_v = sc.replace(speed_kmh=args.speed)
+        R = moving.track_receptance(sc_v, 2 * np.pi * fmax).at(2 * np.pi * f)
+        rec = with_moving_load(rec, R[:, 0, 0], args.speed, moving.RECEPTANCE_POSITIONS
+                               if args.speed > 0 else 1)
     r = rec.resonances
 
     def hz(v):

@@ -188,6 +188,48 @@ def test_receptance_command_writes_json_and_plot(tmp_path):
     assert png.stat().st_size > 10000 and not list(tmp_path.glob(".*tmp*"))
 
 
+def test_moving_load_receptance_tends_to_the_bay_average_at_rest():
+    """The spectral engine's moving-load receptance (impulse runs of the travelling window,
+    averaged over RECEPTANCE_POSITIONS starts across a bay) at a very low speed: the wheel moves
+    0.04 mm per 0.1 ms and a few cm while the track's response dies out, so its own entry tends
+    to the at-rest point receptance (block solves, a different method) averaged over the
+    positions the impulses start at, x_1 + m ls / RECEPTANCE_POSITIONS. Within 0.1 % at 5 km/h
+    (measured 1e-4; 1.1e-3 at 20 km/h at the 51.6 Hz resonance), and at speed 0 (one position)
+    the two methods agree to 1e-4."""
+    from mbs.engines.spectral import receptance as moving
+    from mbs.physics.scenario import wheel_schedule
+    f = np.array([20.0, 51.6, 100.0, 146.0, 300.0, 450.0])
+    for v in (0.0, 5.0):
+        sc = Scenario(track="ballasted", speed_kmh=v, duration=1.0)
+        R = moving.track_receptance(sc, 2 * np.pi * 500.0).at(2 * np.pi * f)[:, 0, 0]
+        trk = scenario_track(sc)
+        dt = moving.RECEPTANCE_DT
+        x1 = wheel_schedule(sc.replace(dt=dt, duration=20 * dt, discard=0.0), trk,
+                            np.array([0.0, dt]))[0][1, 0]
+        n = moving.RECEPTANCE_POSITIONS if v > 0 else 1
+        xs = x1 + np.arange(n) * trk.ls / n
+        H = np.mean([trk.receptance_at_rest([x], f)[:, 0, 0] for x in xs], axis=0)
+        np.testing.assert_allclose(np.abs(R), np.abs(H), rtol=1e-3 if v else 1e-4)
+        np.testing.assert_allclose(np.angle(R), np.angle(H), atol=1e-3 if v else 1e-4)
+    # the bay average lies between the extremes, over a support and at mid-span
+    assert np.all(np.abs(R) > 0.99 * np.abs(trk.receptance_at_rest(xs, f)).min(axis=(1, 2)))
+
+
+def test_receptance_command_at_speed(tmp_path):
+    from mbs.cli import main
+    js, png = tmp_path / "v.json", tmp_path / "v.png"
+    assert main(["receptance", "--track", "slab", "--freq", "20", "400", "--n-freq", "40",
+                 "--speed", "200", "--json", str(js), "--plot", str(png)]) == 0
+    d = json.loads(js.read_text())
+    assert d["speed_kmh"] == 200.0 and d["moving_load"]["x"] is None
+    assert len(d["moving_load"]["magnitude"]) == 40 and len(d["moving_load"]["phase"]) == 40
+    # below the pinned-pinned band the bay average sits close to both points at rest
+    m, o, s = (np.array(d[p]["magnitude"]) for p in ("moving_load", "over_support", "mid_span"))
+    assert np.all(m > 0.9 * np.minimum(o, s)) and np.all(m < 1.1 * np.maximum(o, s))
+    assert png.stat().st_size > 10000
+    assert main(["receptance", "--speed", "700"]) == 2
+
+
 def test_receptance_command_refuses_bad_input(tmp_path, capsys):
     from mbs.cli import main
     params = tmp_path / "p.json"

@@ -15,6 +15,13 @@ Resonances (refined by a bounded 1-D search on |H|, to 0.01 Hz):
   mass on its foundation); every other maximum of |H_over_support| there is listed in
   ``over_support_maxima``.
 
+At speed (``mbs receptance --speed KMH``; ``with_moving_load``): the moving-load receptance the
+spectral engine uses (``mbs.engines.spectral.receptance``: impulse runs of the travelling window,
+averaged over RECEPTANCE_POSITIONS impulse positions across a bay), the leading wheel's own entry
+R_11, added beside the points at rest as ``moving_load``. As the speed tends to zero it tends to
+the at-rest point receptance averaged over those positions (the wheel barely moves while the
+track's response dies out); tests/test_rail.py checks that limit.
+
 Validity: the Euler-Bernoulli rail's band is ``mbs.physics.rail.EB_RAIL_BAND_HZ`` (docs/rail.md); a receptance asked
 above it with the Euler-Bernoulli rail warns and sets ``outside_validity``.
 """
@@ -66,8 +73,11 @@ class PointReceptance:
         fig, (ax, axp) = plt.subplots(2, 1, sharex=True, figsize=(7.5, 6.5),
                                       gridspec_kw={"height_ratios": (2, 1)})
         for p, h in self.H.items():
-            ax.loglog(self.f, np.abs(h), label=p.replace("_", " "))
-            axp.semilogx(self.f, np.angle(h), label=p.replace("_", " "))
+            label = p.replace("_", " ")
+            if p == "moving_load":
+                label += f", {self.setting['speed_kmh']:g} km/h (bay average)"
+            ax.loglog(self.f, np.abs(h), label=label)
+            axp.semilogx(self.f, np.angle(h), label=label)
         for name, style in (("full_track", "--"), ("pinned_pinned", ":")):
             fr = self.resonances.get(name)
             if fr is not None and self.f[0] <= fr <= self.f[-1]:
@@ -89,6 +99,26 @@ class PointReceptance:
         with atomic_path(path) as tmp:
             fig.savefig(tmp, dpi=120, format=str(path).rsplit(".", 1)[-1])
         plt.close(fig)
+
+
+def with_moving_load(rec: PointReceptance, H, speed_kmh: float, positions: int) -> PointReceptance:
+    """``rec`` with the moving-load receptance H (m/N, complex, on rec.f) of the leading wheel at
+    speed_kmh added as the point ``moving_load`` (its x: None, the load moves; averaged over
+    ``positions`` impulse positions across a bay), and the speed in the setting."""
+    H = np.asarray(H, dtype=complex)
+    if H.shape != rec.f.shape:
+        raise ParameterError(f"moving-load receptance: {H.shape} values for {rec.f.size} frequencies")
+    mag = np.abs(H)
+    k = int(np.argmax(mag))
+    resonances = dict(rec.resonances,
+                      moving_load_maximum=None if k in (0, mag.size - 1) else float(rec.f[k]))
+    return PointReceptance(f=rec.f, H={**rec.H, "moving_load": H}, x={**rec.x, "moving_load": None},
+                           resonances=resonances,
+                           setting={**rec.setting, "speed_kmh": float(speed_kmh),
+                                    "moving_load_setting": {"wheel": 1, "bay_positions": int(positions),
+                                                    "what": "leading wheel's own moving-load "
+                                                            "receptance, averaged over a bay"}},
+                           warnings=rec.warnings)
 
 
 def span_frequency(sc: Scenario) -> float:
