@@ -270,3 +270,17 @@ def test_study_quick_smoke(study, tmp_path):
     mod = importlib.import_module(f"studies.{study}")
     mod.main(["--quick", "--out", str(tmp_path)])
     assert len(list(tmp_path.glob("*.png"))) == 1 and len(list(tmp_path.glob("*.md"))) == 1
+
+
+def test_wheel_flat_p1_p2_on_both_rails():
+    """studies.wheel_flat_impact --rails at 300 km/h, sharp 40 mm flat: P1 (raw peak) far above
+    P2 (the low-passed response to that impact), P2 above P0 and after P1; the Timoshenko rail
+    lowers P1 (by 3.3 %, docs/rail.md) and leaves P2 within 0.5 %."""
+    from studies.wheel_flat_impact import run_p1_p2
+    eb, ti = (run_p1_p2(300.0, 0.04, "sharp", rail) for rail in ("euler-bernoulli", "timoshenko"))
+    for r in (eb, ti):
+        assert r["P1_kN"] > 2 * r["P2_kN"] and r["P2_kN"] > r["P0_kN"]
+        assert 0.0 < r["t_P2_after_P1_ms"] < 1e3 / r["f_P2_Hz"]
+        assert 38.0 < r["f_P2_Hz"] < 46.0
+    assert ti["P1_kN"] < 0.99 * eb["P1_kN"]
+    assert ti["P2_kN"] == pytest.approx(eb["P2_kN"], rel=5e-3)
