@@ -9,11 +9,15 @@
 * ensemble: expected RMS against the mean of N seeds of 10 s (statistics after 1 s), Table 1;
 * what the moving load does: the same solve with the receptance of standing wheels;
 * a plot of spectral PSDs against averaged periodograms.
-Writes validation.json, validation.md and psd.png to --out.
+Writes validation.json, validation.md and psd.png to --out. ``--rail timoshenko`` runs every
+check on the Timoshenko rail (docs/rail.md); ``--only`` picks checks, e.g.
+
+    python -m studies.spectral_validation --rail timoshenko --only ensemble --out docs/rail/spectral
 """
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import time
 from pathlib import Path
@@ -29,6 +33,7 @@ DESIGNS = {"table1": Parameters(),
            "stiff": Parameters().replace(Km1=3e7, Km2=1e7, Cm1=1e4, Cm2=3e3)}
 SPEEDS = (160.0, 250.0, 350.0)
 SPECTRA = ("german-low", "german-high")
+CHECKS = ("paired", "ensemble", "moving_load", "psd")
 
 
 def td_stats(res, names):
@@ -47,16 +52,21 @@ def main(argv=None):
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--out", default="out/spectral", help="output folder (the shipped results in docs/spectral are regenerated with --out docs/spectral)")
     ap.add_argument("--seeds", type=int, default=48, help="realisations of the ensemble check")
+    ap.add_argument("--rail", default="euler-bernoulli", choices=("euler-bernoulli", "timoshenko"),
+                    help="the rail's beam theory in every check")
+    ap.add_argument("--only", nargs="+", default=list(CHECKS), choices=CHECKS,
+                    help="the checks to run")
     args = ap.parse_args(argv)
+    scenario = functools.partial(Scenario, rail=args.rail)   # every check's, on the chosen rail
     if args.seeds < 2:
         ap.error("--seeds must be at least 2")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     report = {"paired": [], "ensemble": [], "moving_load": []}
 
-    cases = [(v, s, d) for v in SPEEDS for s in SPECTRA for d in DESIGNS]
+    cases = [(v, s, d) for v in SPEEDS for s in SPECTRA for d in DESIGNS] if "paired" in args.only else []
     for v, spec, d in tqdm(cases, desc="paired"):
-        sc = Scenario(params=DESIGNS[d], speed_kmh=v, irregularity=spec, duration=16.0, discard=6.0)
+        sc = scenario(params=DESIGNS[d], speed_kmh=v, irregularity=spec, duration=16.0, discard=6.0)
         td = td_stats(simulate(sc.replace(seed=3), "newmark", progress=False),
                       spectral.paired_rms(sc, 3).keys())
         row = {"speed_kmh": v, "spectrum": spec, "design": d}
@@ -65,8 +75,8 @@ def main(argv=None):
             row["warped" if warp else "plain"] = {"worst_output": name, "deviation": err}
         report["paired"].append(row)
 
-    for v in tqdm(SPEEDS, desc="ensemble"):
-        sc = Scenario(speed_kmh=v, duration=10.0, discard=1.0)
+    for v in tqdm(SPEEDS if "ensemble" in args.only else (), desc="ensemble"):
+        sc = scenario(speed_kmh=v, duration=10.0, discard=1.0)
         t0 = time.perf_counter()
         exp = spectral.solve(sc).metrics()
         wall = time.perf_counter() - t0
@@ -86,8 +96,8 @@ def main(argv=None):
         report["ensemble"].append({"speed_kmh": v, "seeds": args.seeds, "solve_s": wall, "outputs": rows})
 
     original = spectral.track_receptance
-    for v in SPEEDS:
-        sc = Scenario(speed_kmh=v)
+    for v in SPEEDS if "moving_load" in args.only else ():
+        sc = scenario(speed_kmh=v)
         moving = spectral.solve(sc).metrics()
         spectral.track_receptance = lambda s, w: original(s.replace(speed_kmh=0.0), w)
         try:
@@ -101,8 +111,9 @@ def main(argv=None):
                                       "motor1_pitch_acc_rms": diffs["motor1_pitch_acc_rms"],
                                       "wheel1_force_std": diffs["wheel1_force_std"]})
 
+    report["rail"] = args.rail
     (out / "validation.json").write_text(json.dumps(report, indent=1))
-    lines = ["| speed | spectrum | design | paired, plain: worst output | dev. | warped: worst output | dev. |",
+    lines = [f"Rail: {args.rail}.", "", "| speed | spectrum | design | paired, plain: worst output | dev. | warped: worst output | dev. |",
              "|---|---|---|---|---|---|---|"]
     for r in report["paired"]:
         lines.append(f"| {r['speed_kmh']:.0f} | {r['spectrum']} | {r['design']} | {r['plain']['worst_output']} | "
@@ -123,11 +134,13 @@ def main(argv=None):
                      f"{100 * m['motor1_pitch_acc_rms']:+.2f} % | {100 * m['wheel1_force_std']:+.2f} % |")
     (out / "validation.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    if "psd" not in args.only:
+        return
 
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    sc = Scenario(duration=36.0, discard=4.0)
+    sc = scenario(duration=36.0, discard=4.0)
     names = ("motor1_pitch_acc", "motor1_clearance", "carbody_z_acc", "wheel1_force")
     runs = [simulate(sc.replace(seed=s), "newmark", progress=False) for s in tqdm(range(8), desc="psd")]
     f_fine = np.geomspace(0.9, 69.0, 3000)

@@ -268,7 +268,7 @@ def test_newmark_and_exudyn_agree_on_the_timoshenko_rail(track):
 def test_spectral_engine_paired_with_newmark_on_the_timoshenko_rail():
     """A seed's own spectral lines through the linearised model (its moving-load receptance from
     impulse runs of the Timoshenko window) against the Newmark RMS of that seed: within 1 %, as
-    tests/test_spectral.py holds the Euler rail (the 48-seed ensemble's 3 % is not rerun).
+    tests/test_spectral.py holds the Euler rail (the 48-seed ensemble: the next test).
 
     The wheel forces: the spectral engine averages the receptance over a bay and has no
     sleeper-passing (parametric) force; the Timoshenko rail, softer between the sleepers, makes
@@ -293,6 +293,41 @@ def test_spectral_engine_paired_with_newmark_on_the_timoshenko_rail():
             td[n] = float(np.std(res.signal(n)[res.window])) if n.endswith("_force") else m[f"{n}_rms"]
     worst = max(abs(paired[n] / td[n] - 1) for n in paired)
     assert worst < 0.01, {n: round(paired[n] / td[n] - 1, 4) for n in paired}
+
+
+def test_spectral_engine_against_an_ensemble_on_the_timoshenko_rail():
+    """As tests/test_spectral.py's 48-seed check on the Euler rail: the spectral engine's
+    expected RMS (std for the wheel forces) against the mean of 48 Newmark realisations of 10 s
+    (statistics after 1 s), 250 km/h, Timoshenko rail: within 3 % and within three standard
+    errors of the mean (plus 1e-3 of it); for the wheel forces the sleeper-passing force the
+    spectral engine lacks is taken out in quadrature, as in the paired check above (left in, it
+    put the paired check's wheel-force std 1.0-1.3 % above). Undamped rail (eta_r = 0; 0.02
+    gives the same to 1e-4). Measured: worst motor2_pitch_acc +2.7 % (1.9 standard errors),
+    wheel forces +0.1 to +0.4 % (docs/rail.md)."""
+    from mbs import simulate
+    from mbs.engines import spectral
+    sc = Scenario(rail="timoshenko", duration=10.0, discard=1.0)
+    expected = spectral.solve(sc).metrics()
+    names = [k[:-4] for k in expected if k.endswith("_rms")] + [f"wheel{i}_force" for i in range(1, 5)]
+    smooth = simulate(sc.replace(irregularity="none", duration=3.0, discard=1.0), "newmark",
+                      progress=False)
+    parametric = {n: float(np.std(smooth.signal(n)[smooth.window])) for n in names
+                  if n.endswith("_force")}
+    samples = {n: [] for n in names}
+    for seed in range(48):
+        res = simulate(sc.replace(seed=seed), "newmark", progress=False)
+        m = res.metrics()
+        for n in names:
+            if n.endswith("_force"):
+                samples[n].append(np.sqrt(np.std(res.signal(n)[res.window]) ** 2 - parametric[n] ** 2))
+            else:
+                samples[n].append(m[f"{n}_rms"])
+    for n in names:
+        key = f"{n}_std" if n.endswith("_force") else f"{n}_rms"
+        mean = np.mean(samples[n])
+        se = np.std(samples[n], ddof=1) / np.sqrt(48)
+        assert abs(expected[key] / mean - 1) < 0.03, (n, expected[key], mean)
+        assert abs(expected[key] - mean) < 3 * se + 1e-3 * mean, (n, expected[key], mean, se)
 
 
 def test_rail_loss_factor_converges_the_pinned_pinned_peak():
