@@ -32,12 +32,41 @@ def beam_green(x, EI, s, m, om):
     return np.exp(-b * ax) * (np.cos(b * ax) + np.sin(b * ax)) / (8.0 * EI * b**3)
 
 
-def infinite_ballasted(p, f, M=100):
+def timoshenko_green(x, p, om):
+    """Deflection (m/N) at distance x (m) of the free infinite Timoshenko rail (E Iy, kappa_r Gr Ar,
+    mr, rho Iy = mr Iy / Ar) per unit harmonic point force at om (rad/s), both branches.
+
+    With w, psi ~ e^{ikx}: (kGA k^2 - mr om^2) W + i kGA k Psi = P, -i kGA k W + (EI k^2 + c) Psi = 0,
+    c = kGA - rho I om^2, so W = P (EI k^2 + c) / (kGA EI (k^2 - k1^2)(k^2 - k2^2)), k1^2, k2^2 the
+    roots of kGA EI q^2 - (kGA rho I + mr EI) om^2 q - mr om^2 c = 0. In partial fractions
+    A_j / (k^2 - k_j^2), each inverse transform is -i A_j e^{-i k_j |x|} / (2 k_j), k_j the root with
+    Im k_j < 0 (decaying), or > 0 if real (outgoing)."""
+    kGA, EI, rI = p.kappa_r * p.Gr * p.Ar, p.E * p.Iy, p.mr * p.Iy / p.Ar
+    c = kGA - rI * om**2
+    q = np.roots([kGA * EI, -(kGA * rI + p.mr * EI) * om**2, -p.mr * om**2 * c]).astype(complex)
+    out = 0.0
+    for j in range(2):
+        A = (EI * q[j] + c) / (kGA * EI * (q[j] - q[1 - j]))
+        k = np.sqrt(q[j])
+        if k.imag > 0 or (k.imag == 0 and k.real < 0):
+            k = -k
+        out = out - 1j * A * np.exp(-1j * k * np.abs(x)) / (2 * k)
+    return out
+
+
+def _rail_green(p, rail):
+    if rail == "timoshenko":
+        return lambda x, om: timoshenko_green(x, p, om)
+    return lambda x, om: beam_green(x, p.E * p.Iy, 0.0, p.mr, om)
+
+
+def infinite_ballasted(p, f, M=100, rail="euler-bernoulli"):
     """Point receptance (m/N) over the support at x = 0 and at the mid-span x = ls/2 of a rail on
     2M + 1 supports (pad Kp/Cp, half sleeper Ms, ballast Kb/Cb, block Mb, subgrade Kf/Cf, shear
     springs Kw/Cw between neighbouring blocks; the blocks beyond the last ones fixed), the rail free
     and infinite. The supports are condensed to a dynamic stiffness D (pad forces r = D u at the
-    rail seats); the rail at the seats: u = G_F - G D u."""
+    rail seats); the rail at the seats: u = G_F - G D u. ``rail``: the rail's beam theory."""
+    green = _rail_green(p, rail)
     xs = np.arange(-M, M + 1) * p.ls
     n = xs.size
     eye = np.eye(n)
@@ -51,29 +80,30 @@ def infinite_ballasted(p, f, M=100):
         A = np.block([[(kp + kb - om**2 * p.Ms) * eye, -kb * eye],
                       [-kb * eye, (kb + kf - om**2 * p.Mb) * eye + kw * chain]])
         D = kp * eye - kp**2 * np.linalg.inv(A)[:n, :n]
-        G = beam_green(xs[:, None] - xs[None, :], p.E * p.Iy, 0.0, p.mr, om)
-        GF = beam_green(xs[:, None] - pts[None, :], p.E * p.Iy, 0.0, p.mr, om)
+        G = green(xs[:, None] - xs[None, :], om)
+        GF = green(xs[:, None] - pts[None, :], om)
         u = np.linalg.solve(eye + G @ D, GF)
-        out[i] = beam_green(0.0, p.E * p.Iy, 0.0, p.mr, om) - np.einsum("jp,jp->p", GF, D @ u)
+        out[i] = green(0.0, om) - np.einsum("jp,jp->p", GF, D @ u)
     return out
 
 
-def infinite_slab(p, f, M=100, rigid_slab=False):
+def infinite_slab(p, f, M=100, rigid_slab=False, rail="euler-bernoulli"):
     """The same for the slab track on a rigid base: rail on 2M + 1 fasteners Kfs/Cfs on an
     infinite slab beam (EIs, ms) on the CA layer Kca/Cca (or a rigid slab). Fastener forces
     g = kfs (u - v), u = G_F - Gr g, v = Gs g, so (I / kfs + Gr + Gs) g = G_F."""
+    green = _rail_green(p, rail)
     xs = np.arange(-M, M + 1) * p.lfs
     n = xs.size
     pts = np.array([0.0, p.lfs / 2])
     out = np.empty((len(f), 2), dtype=complex)
     for i, fk in enumerate(f):
         om = 2 * np.pi * fk
-        Gr = beam_green(xs[:, None] - xs[None, :], p.E * p.Iy, 0.0, p.mr, om)
+        Gr = green(xs[:, None] - xs[None, :], om)
         Gs = 0.0 if rigid_slab else beam_green(xs[:, None] - xs[None, :], p.EIs,
                                                p.Kca + 1j * om * p.Cca, p.ms, om)
-        GF = beam_green(xs[:, None] - pts[None, :], p.E * p.Iy, 0.0, p.mr, om)
+        GF = green(xs[:, None] - pts[None, :], om)
         g = np.linalg.solve(np.eye(n) / (p.Kfs + 1j * om * p.Cfs) + Gr + Gs, GF)
-        out[i] = beam_green(0.0, p.E * p.Iy, 0.0, p.mr, om) - np.einsum("jp,jp->p", GF, g)
+        out[i] = green(0.0, om) - np.einsum("jp,jp->p", GF, g)
     return out
 
 
@@ -142,3 +172,44 @@ def test_no_full_track_resonance_is_reported_as_none():
     rec = point_receptance(Scenario(params=P.replace(Kb=RIGID, Kf=RIGID), track="ballasted",
                                     duration=0.01), np.array([50.0, 100.0]), ("over_support",))
     assert rec.resonances["full_track"] is None and rec.resonances["over_support_maxima"] == []
+
+
+def test_timoshenko_green_function_tends_to_euler_bernoulli():
+    """With shear stiffness and rotary inertia made negligible (Ar x 1e6: kappa G A up, rho I =
+    mr Iy / Ar down), the Timoshenko Green's function is the Euler beam's."""
+    q = P.replace(Ar=P.Ar * 1e6)
+    om = 2 * np.pi * 400.0
+    for x in (0.0, 0.3, 1.7):
+        assert timoshenko_green(x, q, om) == pytest.approx(
+            beam_green(x, P.E * P.Iy, 0.0, P.mr, om), rel=1e-5)
+
+
+@pytest.mark.parametrize("track", ["ballasted", "slab"])
+def test_timoshenko_window_converges_to_the_infinite_timoshenko_track(track):
+    """The window's Timoshenko rail (bending branch only, NM sine modes) against the infinite
+    Timoshenko rail (both branches, no modes) on the same supports. Under a point load the
+    omitted modes' shear flexibility, ~ 2 / (pi kappa G A a_max), decays only as 1 / NM (Euler:
+    1 / NM^3): at the default 3 modes per bay the window's |H| is within 1.5 % of the infinite
+    track's at 10-300 Hz (measured -1.2 to +0.6 %), too low at 10 and 146 Hz, and there 6
+    modes per bay leave 0.48-0.67 of that error (1 / NM: 0.5). At 300 Hz other parts of the
+    error (the slab's modes, the window) show and the ratio scatters (0.38-1.37; docs/rail.md)."""
+    f = np.array([10.0, 146.0, 300.0])
+    fn = infinite_ballasted if track == "ballasted" else infinite_slab
+    ref = fn(P, f, rail="timoshenko")
+    errs = []
+    for per_bay in (3, 6):
+        sc = Scenario(track=track, rail="timoshenko", duration=0.01)
+        sc = sc.replace(n_modes=per_bay * sc.n_sleepers)
+        rec = point_receptance(sc, f)
+        errs.append(np.array([np.abs(rec.H[p]) / np.abs(ref[:, j]) - 1
+                              for j, p in enumerate(("over_support", "mid_span"))]))
+    assert np.all(np.abs(errs[0]) < 0.015)
+    ratio = errs[1][:, :2] / errs[0][:, :2]          # 10 and 146 Hz: the quasi-static part
+    assert np.all(errs[0][:, :2] < 0) and np.all((ratio > 0.4) & (ratio < 0.7)), ratio
+
+
+def test_infinite_timoshenko_track_pinned_pinned_is_the_windows():
+    """The infinite Timoshenko slab track's mid-span maximum sits at the window's pinned-pinned
+    frequency (944.9 Hz; the span's closed form 944.8 Hz), not at the peer's 941 Hz."""
+    m = np.abs(infinite_slab(P, np.array([944.4, 944.9, 945.4]), M=60, rail="timoshenko")[:, 1])
+    assert m[1] > m[0] and m[1] > m[2]
