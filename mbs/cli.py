@@ -695,7 +695,7 @@ def _add_receptance(sub, fmt) -> None:
     re_.add_argument("--n-freq", type=int, default=800, metavar="N",
                      help="frequencies in the band")
     re_.add_argument("--speed", type=float, default=None, metavar="KMH",
-                     help="also the moving-load receptance at this speed (0-600 km/h), the "
+                     help="also the moving-load receptance at this speed (0, or 1-600 km/h), the "
                           "spectral engine's: the leading wheel's, averaged over a bay")
     re_.add_argument("--points", nargs="+", choices=("over-support", "mid-span"),
                      default=["over-support", "mid-span"], help="where on the rail")
@@ -721,8 +721,11 @@ def _receptance(args) -> int:
         raise ParameterError(f"--freq: need 0 < FMIN < FMAX <= 20000 Hz, got {fmin:g} {fmax:g}")
     if not 2 <= args.n_freq <= 100000:
         raise ParameterError(f"--n-freq must be in [2, 100000], got {args.n_freq}")
-    if args.speed is not None and not 0.0 <= args.speed <= 600.0:
-        raise ParameterError(f"--speed: must be in [0, 600] km/h, got {args.speed:g}")
+    if args.speed is not None and not (args.speed == 0.0 or 1.0 <= args.speed <= 600.0):
+        # the impulse runs start across a whole bay at 0.1 ms steps, so their length grows as
+        # 1 / speed: at 1 km/h 32 runs of 24 000 steps (about 10 s), at 0.01 km/h 2 million
+        raise ParameterError(f"--speed: must be 0 (at rest) or in [1, 600] km/h, got "
+                             f"{args.speed:g}")
     from .analysis.receptance import point_receptance, with_moving_load
     kw = {k: v for k, v in (("n_sleepers", args.sleepers), ("n_modes", args.modes)) if v is not None}
     sc = Scenario(params=_params(args), track=args.track, slab_base=args.slab_base or "rigid",

@@ -228,6 +228,7 @@ def test_receptance_command_at_speed(tmp_path):
     assert np.all(m > 0.9 * np.minimum(o, s)) and np.all(m < 1.1 * np.maximum(o, s))
     assert png.stat().st_size > 10000
     assert main(["receptance", "--speed", "700"]) == 2
+    assert main(["receptance", "--speed", "0.5"]) == 2     # the runs would grow as 1 / speed
 
 
 def test_receptance_command_refuses_bad_input(tmp_path, capsys):
