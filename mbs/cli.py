@@ -736,6 +736,9 @@ def _add_receptance(sub, fmt) -> None:
                      metavar=("FMIN", "FMAX"), help="frequency band (Hz), log-spaced")
     re_.add_argument("--n-freq", type=int, default=800, metavar="N",
                      help="frequencies in the band")
+    re_.add_argument("--speed", type=float, default=None, metavar="KMH",
+                     help="also the moving-load receptance at this speed (0, or 1-600 km/h), the "
+                          "spectral engine's: the leading wheel's, averaged over a bay")
     re_.add_argument("--points", nargs="+", choices=("over-support", "mid-span"),
                      default=["over-support", "mid-span"], help="where on the rail")
     _add_set(re_)
@@ -760,15 +763,32 @@ def _receptance(args) -> int:
         raise ParameterError(f"--freq: need 0 < FMIN < FMAX <= 20000 Hz, got {fmin:g} {fmax:g}")
     if not 2 <= args.n_freq <= 100000:
         raise ParameterError(f"--n-freq must be in [2, 100000], got {args.n_freq}")
-    from .analysis.receptance import point_receptance
+    if args.speed is not None and not (args.speed == 0.0 or 1.0 <= args.speed <= 600.0):
+        # the impulse runs start across a whole bay at 0.1 ms steps, so their length grows as
+        # 1 / speed: at 1 km/h 32 runs of 24 000 steps (about 10 s), at 0.01 km/h 2 million
+        raise ParameterError(f"--speed: must be 0 (at rest) or in [1, 600] km/h, got "
+                             f"{args.speed:g}")
+    from .analysis.receptance import point_receptance, with_moving_load
     kw = {k: v for k, v in (("n_sleepers", args.sleepers), ("n_modes", args.modes)) if v is not None}
     sc = Scenario(params=_params(args), track=args.track, slab_base=args.slab_base or "rigid",
                   rail=args.rail, duration=0.01, **kw)
     points = tuple(dict.fromkeys(p.replace("-", "_") for p in args.points))
-    rec = point_receptance(sc, np.geomspace(fmin, fmax, args.n_freq), points)
+    f = np.geomspace(fmin, fmax, args.n_freq)
+    rec = point_receptance(sc, f, points)
+    if args.speed is not None:
+        from .engines.spectral import receptance as moving
+        print(f"moving-load receptance at {args.speed:g} km/h: impulse runs of the window "
+              f"(cached in {moving.cache_dir()}) ...", file=sys.stderr)
+        sc_v = sc.replace(speed_kmh=args.speed)
+        R = moving.track_receptance(sc_v, 2 * np.pi * fmax).at(2 * np.pi * f)
+        rec = with_moving_load(rec, R[:, 0, 0], args.speed, moving.RECEPTANCE_POSITIONS
+                               if args.speed > 0 else 1)
     r = rec.resonances
+
+    def hz(v):
+        return "none in the band" if v is None else f"{v:.1f} Hz"
     print(f"{args.track} track, {args.rail} rail, eta_r = {sc.params.eta_r:g}: full-track "
-          f"resonance {r['full_track']:.1f} Hz, pinned-pinned {r['pinned_pinned']:.1f} Hz "
+          f"resonance {hz(r['full_track'])}, pinned-pinned {hz(r['pinned_pinned'])} "
           f"(one simply supported span: {r['span_simply_supported']:.1f} Hz)")
     for w in rec.warnings:              # also in the JSON ("warnings", "outside_validity")
         print(f"warning: {w}", file=sys.stderr)

@@ -188,6 +188,49 @@ def test_receptance_command_writes_json_and_plot(tmp_path):
     assert png.stat().st_size > 10000 and not list(tmp_path.glob(".*tmp*"))
 
 
+def test_moving_load_receptance_tends_to_the_bay_average_at_rest():
+    """The spectral engine's moving-load receptance (impulse runs of the travelling window,
+    averaged over RECEPTANCE_POSITIONS starts across a bay) at a very low speed: the wheel moves
+    0.04 mm per 0.1 ms and a few cm while the track's response dies out, so its own entry tends
+    to the at-rest point receptance (block solves, a different method) averaged over the
+    positions the impulses start at, x_1 + m ls / RECEPTANCE_POSITIONS. Within 0.1 % at 5 km/h
+    (measured 1e-4; 1.1e-3 at 20 km/h at the 51.6 Hz resonance), and at speed 0 (one position)
+    the two methods agree to 1e-4."""
+    from mbs.engines.spectral import receptance as moving
+    from mbs.physics.scenario import wheel_schedule
+    f = np.array([20.0, 51.6, 100.0, 146.0, 300.0, 450.0])
+    for v in (0.0, 5.0):
+        sc = Scenario(track="ballasted", speed_kmh=v, duration=1.0)
+        R = moving.track_receptance(sc, 2 * np.pi * 500.0).at(2 * np.pi * f)[:, 0, 0]
+        trk = scenario_track(sc)
+        dt = moving.RECEPTANCE_DT
+        x1 = wheel_schedule(sc.replace(dt=dt, duration=20 * dt, discard=0.0), trk,
+                            np.array([0.0, dt]))[0][1, 0]
+        n = moving.RECEPTANCE_POSITIONS if v > 0 else 1
+        xs = x1 + np.arange(n) * trk.ls / n
+        H = np.mean([trk.receptance_at_rest([x], f)[:, 0, 0] for x in xs], axis=0)
+        np.testing.assert_allclose(np.abs(R), np.abs(H), rtol=1e-3 if v else 1e-4)
+        np.testing.assert_allclose(np.angle(R), np.angle(H), atol=1e-3 if v else 1e-4)
+    # the bay average lies between the extremes, over a support and at mid-span
+    assert np.all(np.abs(R) > 0.99 * np.abs(trk.receptance_at_rest(xs, f)).min(axis=(1, 2)))
+
+
+def test_receptance_command_at_speed(tmp_path):
+    from mbs.cli import main
+    js, png = tmp_path / "v.json", tmp_path / "v.png"
+    assert main(["receptance", "--track", "slab", "--freq", "20", "400", "--n-freq", "40",
+                 "--speed", "200", "--json", str(js), "--plot", str(png)]) == 0
+    d = json.loads(js.read_text())
+    assert d["speed_kmh"] == 200.0 and d["moving_load"]["x"] is None
+    assert len(d["moving_load"]["magnitude"]) == 40 and len(d["moving_load"]["phase"]) == 40
+    # below the pinned-pinned band the bay average sits close to both points at rest
+    m, o, s = (np.array(d[p]["magnitude"]) for p in ("moving_load", "over_support", "mid_span"))
+    assert np.all(m > 0.9 * np.minimum(o, s)) and np.all(m < 1.1 * np.maximum(o, s))
+    assert png.stat().st_size > 10000
+    assert main(["receptance", "--speed", "700"]) == 2
+    assert main(["receptance", "--speed", "0.5"]) == 2     # the runs would grow as 1 / speed
+
+
 def test_receptance_command_refuses_bad_input(tmp_path, capsys):
     from mbs.cli import main
     params = tmp_path / "p.json"
@@ -226,7 +269,7 @@ def test_newmark_and_exudyn_agree_on_the_timoshenko_rail(track):
 def test_spectral_engine_paired_with_newmark_on_the_timoshenko_rail():
     """A seed's own spectral lines through the linearised model (its moving-load receptance from
     impulse runs of the Timoshenko window) against the Newmark RMS of that seed: within 1 %, as
-    tests/test_spectral.py holds the Euler rail (the 48-seed ensemble's 3 % is not rerun).
+    tests/test_spectral.py holds the Euler rail (the 48-seed ensemble: the next test).
 
     The wheel forces: the spectral engine averages the receptance over a bay and has no
     sleeper-passing (parametric) force; the Timoshenko rail, softer between the sleepers, makes
@@ -251,6 +294,41 @@ def test_spectral_engine_paired_with_newmark_on_the_timoshenko_rail():
             td[n] = float(np.std(res.signal(n)[res.window])) if n.endswith("_force") else m[f"{n}_rms"]
     worst = max(abs(paired[n] / td[n] - 1) for n in paired)
     assert worst < 0.01, {n: round(paired[n] / td[n] - 1, 4) for n in paired}
+
+
+def test_spectral_engine_against_an_ensemble_on_the_timoshenko_rail():
+    """As tests/test_spectral.py's 48-seed check on the Euler rail: the spectral engine's
+    expected RMS (std for the wheel forces) against the mean of 48 Newmark realisations of 10 s
+    (statistics after 1 s), 250 km/h, Timoshenko rail: within 3 % and within three standard
+    errors of the mean (plus 1e-3 of it); for the wheel forces the sleeper-passing force the
+    spectral engine lacks is taken out in quadrature, as in the paired check above (left in, it
+    put the paired check's wheel-force std 1.0-1.3 % above). Undamped rail (eta_r = 0; 0.02
+    gives the same to 1e-4). Measured: worst motor2_pitch_acc +2.7 % (1.9 standard errors),
+    wheel forces +0.1 to +0.4 % (docs/rail.md)."""
+    from mbs import simulate
+    from mbs.engines import spectral
+    sc = Scenario(rail="timoshenko", duration=10.0, discard=1.0)
+    expected = spectral.solve(sc).metrics()
+    names = [k[:-4] for k in expected if k.endswith("_rms")] + [f"wheel{i}_force" for i in range(1, 5)]
+    smooth = simulate(sc.replace(irregularity="none", duration=3.0, discard=1.0), "newmark",
+                      progress=False)
+    parametric = {n: float(np.std(smooth.signal(n)[smooth.window])) for n in names
+                  if n.endswith("_force")}
+    samples = {n: [] for n in names}
+    for seed in range(48):
+        res = simulate(sc.replace(seed=seed), "newmark", progress=False)
+        m = res.metrics()
+        for n in names:
+            if n.endswith("_force"):
+                samples[n].append(np.sqrt(np.std(res.signal(n)[res.window]) ** 2 - parametric[n] ** 2))
+            else:
+                samples[n].append(m[f"{n}_rms"])
+    for n in names:
+        key = f"{n}_std" if n.endswith("_force") else f"{n}_rms"
+        mean = np.mean(samples[n])
+        se = np.std(samples[n], ddof=1) / np.sqrt(48)
+        assert abs(expected[key] / mean - 1) < 0.03, (n, expected[key], mean)
+        assert abs(expected[key] - mean) < 3 * se + 1e-3 * mean, (n, expected[key], mean, se)
 
 
 def test_rail_loss_factor_converges_the_pinned_pinned_peak():
