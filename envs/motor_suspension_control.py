@@ -334,4 +334,5 @@ class MotorSuspensionControlEnv(gym.Env):
 def register() -> None:
     if "MotorSuspensionControl-v0" not in gym.registry:
         gym.register(id="MotorSuspensionControl-v0",
-                     entry_point="envs.motor_suspension_control:MotorSuspensionControlEnv")
+                     entry_point="envs.motor_suspension_control:MotorSuspensionControlEnv",
+                     vector_entry_point="envs.motor_suspension_control_vec:make_vec_env")
