@@ -28,8 +28,6 @@ the step that ended its episode, the returned observation is the new episode's f
 
 Infos: arrays (num_envs,) ``t``, ``cost_motion``, ``cost_rate``, ``contact_loss``, ``clipped``,
 each with its ``_key`` mask, as ``SyncVectorEnv`` aggregates them.
-
-``threads`` (default 1): threads for the vehicle loop (numba prange); the RL studies use 1.
 """
 from __future__ import annotations
 
@@ -52,8 +50,8 @@ AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetM
 class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 8, autoreset_mode="next_step", threads: int = 1,
-                 max_episode_steps=None, **env_kwargs):
+    def __init__(self, num_envs: int = 8, autoreset_mode="next_step", max_episode_steps=None,
+                 **env_kwargs):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         mode = AUTORESET_MODES.get(getattr(autoreset_mode, "value", autoreset_mode))
@@ -72,7 +70,6 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
         self.single_observation_space = e0.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.threads = threads
         self.batch: NewmarkBatch | None = None
         n = self.num_envs
         self._k = np.zeros(n, dtype=np.int64)
@@ -93,7 +90,7 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
                                  f"make it with track={options['track']!r} instead")
         obs, info = env.reset(seed=seed, options=options)
         if self.batch is None:
-            self.batch = NewmarkBatch(env.stepper, self.num_envs, threads=self.threads)
+            self.batch = NewmarkBatch(env.stepper, self.num_envs)
         self.batch.load(i, env.stepper)
         self._k[i] = 0
         self._prev[i] = env._prev

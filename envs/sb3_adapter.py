@@ -17,7 +17,7 @@ import numpy as np
 
 def sb3_vec_env(vec_env=None, **kwargs):
     """An SB3 VecEnv of ``vec_env`` (a same_step MotorSuspensionControlVecEnv), or of a new one
-    made with ``kwargs`` (num_envs, the env's arguments, threads)."""
+    made with ``kwargs`` (num_envs and the env's arguments)."""
     from stable_baselines3.common.vec_env import VecEnv
 
     from .motor_suspension_control_vec import AutoresetMode, MotorSuspensionControlVecEnv

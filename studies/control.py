@@ -2,6 +2,11 @@
 
     python -m studies.control --out docs/control            # 20 seeds x 3 speeds
     python -m studies.control --out out/control --quick     # a check run (2 seeds x 3 speeds, 1 s)
+    python -m studies.control --out docs/control --rl out/control_rl/ppo out/control_rl/sac
+
+``--rl FOLDER ...`` adds trained agents (folders written by ``studies.control_rl``, which trains
+them; nothing is trained here) to the controllers, scored on the same episodes, and plots their
+learning curves (learning_curves.png) against the classical controllers' scores.
 
 Each controller of ``CONTROLLERS`` (envs.controllers) runs the same episodes: speeds
 ``--speeds`` (km/h) x seeds ``--seed0`` .. ``--seed0 + --seeds - 1`` (held out: no controller
@@ -46,11 +51,16 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=20, help="held-out seeds per speed")
     ap.add_argument("--seed0", type=int, default=10_000, help="first held-out seed")
     ap.add_argument("--episode", type=float, default=2.0, help="s of control per episode")
+    ap.add_argument("--rl", nargs="+", default=[], metavar="FOLDER",
+                    help="trained agents (studies.control_rl folders) to score beside them")
     args = parse_with_quick(ap, argv, QUICK)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     env = gym.make("MotorSuspensionControl-v0", episode_s=args.episode)
     ctls = controllers(env)
+    if args.rl:
+        from studies.control_rl import RLController
+        ctls += [RLController(f) for f in args.rl]
     seeds = list(range(args.seed0, args.seed0 + args.seeds))
     rows = {c.name: [] for c in ctls}
     t0 = time.perf_counter()
@@ -81,6 +91,7 @@ def main(argv=None):
                "settle_s": u.settle_s, "control_dt": u.control_dt, "lag_s": u.lag_s,
                "c_min": u.c_min, "c_max": u.c_max, "weights": u.weights, "quick": args.quick,
                "wall_s": wall, "control_steps": steps, "machine": machine(), "table": table,
+               "rl": {c.name: c.info for c in ctls if hasattr(c, "info")},
                "episodes": rows}
     with atomic_write(out / "results.json", "w") as f:
         json.dump(results, f, indent=1)
@@ -105,7 +116,13 @@ def main(argv=None):
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     plots(env, ctls, out, speed=args.speeds[-1], seed=seeds[0])
-    print(f"wrote {out}/results.json, summary.md, psd.png, history.png")
+    if args.rl:
+        from studies.control_rl import plot_curves
+        refs = {n: table[n]["all"]["mean"] for n in ("MR off (c_min)", "clipped LQR rho=1")
+                if n in table}
+        plot_curves(args.rl, out / "learning_curves.png", refs)
+    print(f"wrote {out}/results.json, summary.md, psd.png, history.png"
+          + (", learning_curves.png" if args.rl else ""))
 
 
 def plots(env, ctls, out: Path, speed: float, seed: int) -> None:
@@ -121,7 +138,8 @@ def plots(env, ctls, out: Path, speed: float, seed: int) -> None:
     runs = [("passive Table 1", passive, Constant(u.params.Cm1, "passive"))]
     runs += [(c.name, env, c) for c in ctls if c.name in ("MR off (c_min)", "skyhook on-off",
                                                           "skyhook continuous", "groundhook on-off",
-                                                          "clipped LQR rho=1")]
+                                                          "clipped LQR rho=1")
+                                          or c.name.startswith(("PPO", "SAC"))]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
     fig2, ax2 = plt.subplots(2, 1, figsize=(11, 6), sharex=True, constrained_layout=True)
     for name, e, c in runs:

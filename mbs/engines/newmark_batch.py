@@ -10,8 +10,6 @@ coefficients in one call of ``_advance_batch``, a loop over the slots of the sin
 own kernel ``newmark_stepper._advance`` on views of the stacked arrays: a slot's arithmetic is
 the single stepper's, step for step. The vehicle's matrices and the track's inverse are shared
 (they do not depend on the seed, the speed or the irregularity).
-
-``threads`` > 1 runs the slots in parallel (numba prange); the default 1 keeps one core.
 """
 from __future__ import annotations
 
@@ -25,14 +23,15 @@ from ..util.errors import ParameterError, SolverError
 from .newmark_stepper import LAG_UPDATES, N_DAMPERS, N_SENSORS, NewmarkStepper, _advance
 
 
-def _batch_body(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
+@numba.njit(cache=True, fastmath=FAST)
+def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
                 c_ref, dc, ref, active, stale,
                 KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
                 Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
                 c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
                 out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run):
-    for i in numba.prange(n0.shape[0]):
+    for i in range(n0.shape[0]):
         if not run[i]:
             done[i] = n0[i]
             continue
@@ -47,9 +46,6 @@ def _batch_body(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state
                            out_u[i], sensors[i], msq[i])
 
 
-_advance_batch = numba.njit(cache=True, fastmath=FAST)(_batch_body)
-_advance_batch_parallel = numba.njit(cache=True, fastmath=FAST, parallel=True)(_batch_body)
-
 # per-slot arrays: the stepper attribute each is copied from, with its shape past the slot axis
 _STATE = ("qv", "vv", "av", "qt", "vt", "at", "P", "c_state", "u_state", "c_app", "u_app",
           "_Av", "_Bv", "_gv", "_uv", "_Gv", "_Hv", "_Kinv", "_C", "_f_load")
@@ -59,12 +55,10 @@ _HISTORY = ("out_q", "out_v", "out_a", "out_P", "out_zr", "out_c", "out_u")
 class NewmarkBatch:
     """``n`` vehicles of ``template``'s model family stepped together (see the module)."""
 
-    def __init__(self, template: NewmarkStepper, n: int, threads: int = 1):
+    def __init__(self, template: NewmarkStepper, n: int):
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ParameterError(f"n (the number of vehicles) must be an integer >= 1, got {n!r}")
-        if not (isinstance(threads, (int, np.integer)) and threads >= 1):
-            raise ParameterError(f"threads must be an integer >= 1, got {threads!r}")
-        self.n, self.threads = int(n), int(threads)
+        self.n = int(n)
         self.template = tp = template
         self.dt, self.n_total = tp.dt, tp.n_total
         self.scenario_family = _family(tp.scenario)
@@ -177,9 +171,7 @@ class NewmarkBatch:
 
     def _call(self, args):
         """As NewmarkStepper._call: the compiled entry point, past numba's dispatcher."""
-        kernel = _advance_batch_parallel if self.threads > 1 else _advance_batch
-        if self.threads > 1:
-            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
+        kernel = _advance_batch
         if self._entry is None:
             kernel(*args)
             sig = tuple(kernel.typeof_pyval(a) for a in args)
