@@ -14,7 +14,13 @@ the ballasted track, control step 2 ms (4 Newmark steps):
 * ``env step``: ``env.step`` of the default env (10 ms lag, per control step) with random
   actions drawn beforehand, through ``gym.make``'s wrappers, resets excluded; ``env episode``: whole 2 s
   episodes with their resets (model build and settling, the passive normalisation episode
-  cached after the first).
+  cached after the first);
+* ``batch N=64``: ``NewmarkBatch.advance`` of 64 vehicles (random coefficients, 10 ms lag per
+  control step), per vehicle; ``vector env N=64 step``: ``MotorSuspensionControlVecEnv.step``
+  (``gymnasium.make_vec(..., num_envs=64, vectorization_mode="vector_entry_point")``) with
+  random actions, per vehicle, resets excluded; ``vector env N=64 episode (0.5 s)``: whole 0.5 s
+  episodes with their (auto)resets, per vehicle (seeds 1-64 every round: the models and
+  normalisations cached after the first, as for ``env episode``).
 
 Each round measures every variant once, so that the machine's load is shared; the ratios are
 taken within a round. Prints and writes min / median / max of the rates and of the ratios.
@@ -36,7 +42,10 @@ import gymnasium as gym  # noqa: E402
 import envs  # noqa: E402,F401
 from envs.motor_suspension_control import C_MAX, C_MIN  # noqa: E402
 from mbs import Scenario, simulate  # noqa: E402
+from mbs.engines.newmark_batch import NewmarkBatch  # noqa: E402
 from mbs.engines.newmark_stepper import NewmarkStepper  # noqa: E402
+
+N_VEC = 64
 
 
 def floor_rate() -> float:
@@ -82,6 +91,37 @@ def env_episode_rate(env, seeds, rng) -> float:
     return len(seeds) * len(acts) / (time.perf_counter() - t0)
 
 
+def batch_rate(batch: NewmarkBatch, steppers, rng, n: int = 200) -> float:
+    for i, st in enumerate(steppers):
+        st.reset()
+        batch.load(i, st)
+    cs = rng.uniform(C_MIN, C_MAX, (n, batch.n, 8))
+    t0 = time.perf_counter()
+    for k in range(n):
+        batch.advance(4, cs[k], 0.01, lag_update="chunk")
+    return n * batch.n / (time.perf_counter() - t0)
+
+
+def vec_step_rate(venv, seed: int, rng, n: int = 200) -> float:
+    acts = rng.uniform(-1, 1, (n, venv.num_envs, 8)).astype(np.float32)
+    venv.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in acts:
+        venv.step(a)
+    return n * venv.num_envs / (time.perf_counter() - t0)
+
+
+def vec_episode_rate(venv, seed: int, rng) -> float:
+    """Whole episodes (NEXT_STEP autoreset: the step after the last one resets every vehicle)."""
+    n = venv.envs[0].n_control + 1
+    acts = rng.uniform(-1, 1, (n, venv.num_envs, 8)).astype(np.float32)
+    venv.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in acts:
+        venv.step(a)
+    return (n - 1) * venv.num_envs / (time.perf_counter() - t0)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
@@ -90,6 +130,12 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     st = NewmarkStepper(Scenario(duration=2.5, seed=1))
     env = gym.make("MotorSuspensionControl-v0")
+    steppers = [NewmarkStepper(Scenario(duration=2.5, seed=1 + i)) for i in range(N_VEC)]
+    batch = NewmarkBatch(steppers[0], N_VEC)
+    venv = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC,
+                        vectorization_mode="vector_entry_point")
+    venv_short = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC, episode_s=0.5,
+                              vectorization_mode="vector_entry_point")
     # warm-up: compile or load the kernels, build the first models and normalisations
     simulate(Scenario(duration=0.05), engine="newmark", progress=False)
     for mode in ("passive", "random, lag step"):
@@ -97,6 +143,8 @@ def main(argv=None):
     env_step_rate(env, 1, rng)
     for s in (1, 2):                       # the episode variant's seeds, normalised once
         env.reset(seed=s)
+    batch_rate(batch, steppers, rng, 5)
+    vec_step_rate(venv, 1, rng, 5)
     load0 = load_average()
     rates: dict[str, list] = {}
     ratios: dict[str, list] = {}
@@ -106,6 +154,9 @@ def main(argv=None):
             row[f"stepper {mode}"] = stepper_rate(st, mode, rng)
         row["env step"] = env_step_rate(env, 1, rng)
         row["env episode"] = env_episode_rate(env, (1, 2), rng)
+        row[f"batch N={N_VEC}"] = batch_rate(batch, steppers, rng)
+        row[f"vector env N={N_VEC} step"] = vec_step_rate(venv, 1, rng)
+        row[f"vector env N={N_VEC} episode (0.5 s)"] = vec_episode_rate(venv_short, 1, rng)
         for k, v in row.items():
             rates.setdefault(k, []).append(v)
             if k != "floor":
