@@ -286,12 +286,14 @@ class MotorSuspensionControlEnv(gym.Env):
         st = self.stepper
         # no single_thread() here (threadpoolctl costs ~0.25 ms a call): the step is one
         # compiled kernel whose 18 x 18 LAPACK calls run on one thread at that size
+        # the stepper's advance past its checks: the action is checked and clipped above
+        per_step = self.lag_update == "step"
         if self.actuator == "semi-active":
             c = self.c_min + (a + 1.0) * (0.5 * (self.c_max - self.c_min))   # damping_of
-            chunk = st.advance(self.substeps, c, self.lag_s, lag_update=self.lag_update)
+            chunk = st._step_chunk(self.substeps, c, self.lag_s, st._zero8, False, per_step)
         else:
-            chunk = st.advance(self.substeps, st.c_passive, self.lag_s, a * self.f_max,
-                               lag_update=self.lag_update)
+            chunk = st._step_chunk(self.substeps, st.c_passive, self.lag_s, a * self.f_max, True,
+                                per_step)
         w, n0 = self.weights, self._norm
         terms = chunk.mean_square / n0
         motion = ((w["motor_z"] * terms[0] + w["motor_pitch"] * terms[1] + w["frame"] * terms[2])

@@ -317,6 +317,7 @@ class NewmarkStepper:
         self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
         self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
         self._entry = None
+        self._lag_weights = {}
         self.reset()
 
     def reset(self) -> np.ndarray:
@@ -343,6 +344,7 @@ class NewmarkStepper:
         self.n = 0
         self.out_q[0], self.out_v[0], self.out_a[0], self.out_P[0] = self.qv, self.vv, self.av, self.P
         self.out_c[0], self.out_u[0] = self.c_state, self.u_state
+        self._static_args()
         if trk is not None:
             self.out_zr[0] = model.rail_modes(0) @ model.u0[:trk.NM]
         return self.sensors_now()
@@ -388,35 +390,51 @@ class NewmarkStepper:
                  else np.ascontiguousarray(force, dtype=float).reshape(N_DAMPERS))
         if lag_update not in LAG_UPDATES:
             raise ParameterError(f"lag_update must be one of {LAG_UPDATES}, got {lag_update!r}")
-        hold = 1 if lag_update == "step" else n_steps
-        if lag_s > 0:
-            decay = math.exp(-hold * self.dt / lag_s)
-            mean_w = lag_s / (hold * self.dt) * (1.0 - decay)
-        else:
-            decay = mean_w = 0.0
+        return self._step_chunk(n_steps, c_cmd, lag_s, u_cmd, active, lag_update == "step")
+
+    def _step_chunk(self, n_steps, c_cmd, lag_s, u_cmd, active, per_step) -> Chunk:
+        """advance() past its argument checks (c_cmd, u_cmd: float (8,) arrays; the callers
+        have checked them): the env's step calls it directly."""
+        hold = 1 if per_step else n_steps
+        key = (lag_s, hold)
+        lag = self._lag_weights.get(key)
+        if lag is None:
+            if lag_s > 0:
+                decay = math.exp(-hold * self.dt / lag_s)
+                lag = (decay, lag_s / (hold * self.dt) * (1.0 - decay))
+            else:
+                lag = (0.0, 0.0)
+            self._lag_weights[key] = lag
         if lag_s == 0 or ((c_cmd == self.c_state).all() and (u_cmd == self.u_state).all()):
             hold = n_steps          # nothing moves within the chunk: one kernel call
-        m = self.model
-        args = (self.n, n_steps, hold, c_cmd, u_cmd, decay, mean_w, self.c_state,
-                        self.u_state, self.c_app, self.u_app, self.c_passive, self._dc,
-                        self._ref, active, self._stale, self.KaM, self.C0, self.Wh, self.a1,
-                        self.M, self.fg, self.fu, self.Fw, self.S, m.q_ref,
-                        self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
-                        self._C, self._f_load,
-                        self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
-                        self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
-                        self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
-                        self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
-                        self.out_c, self.out_u, self._sensors, self._msq)
+        # the arguments that stay put between resets are prebuilt (_static_args)
+        args = ((self.n, n_steps, hold, c_cmd, u_cmd) + lag + self._args_mid + (active,)
+                + self._args_tail)
         done = self._call(args)
         if done != self.n + n_steps:
             self.n = done
             raise SolverError(
                 "Newmark step failed (contact iteration did not converge or the state became "
-                "non-finite; try a smaller dt or check the damping)", float(m.t[done]))
+                "non-finite; try a smaller dt or check the damping)", float(self.model.t[done]))
         self.n = done
         return Chunk(self._sensors.copy(), self._msq[:3].copy(), float(self._msq[3]), done,
                      done * self.dt)
+
+    def _static_args(self) -> None:
+        """The kernel's arguments that only a reset changes (the state arrays are replaced
+        there), as two tuples around ``active``."""
+        m = self.model
+        self._args_mid = (self.c_state, self.u_state, self.c_app, self.u_app, self.c_passive,
+                          self._dc, self._ref)
+        self._args_tail = (self._stale, self.KaM, self.C0, self.Wh, self.a1,
+                           self.M, self.fg, self.fu, self.Fw, self.S, m.q_ref,
+                           self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
+                           self._C, self._f_load,
+                           self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
+                           self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
+                           self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
+                           self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
+                           self.out_c, self.out_u, self._sensors, self._msq)
 
     def _call(self, args):
         """_advance(*args). The first call goes through numba's dispatcher (compiling or loading
