@@ -12,7 +12,8 @@ values: the study's held-out seeds 10000-10019 are as good as never drawn). Obse
 normalised by running means (SB3's VecNormalize, frozen and saved with the agent); rewards are
 the env's. Torch runs on one thread (on this machine 2 threads made the updates many times
 slower). Training stops at ``--minutes`` of wall time or ``--steps`` environment steps,
-whichever comes first; the folder gets model.zip, obs_norm.npz, curve.json (the learning
+whichever comes first (the record gives the CPU time the process got: on a loaded machine
+much less than the wall time); the folder gets model.zip, obs_norm.npz, curve.json (the learning
 curve: environment steps, wall seconds, mean cost per step of the episodes finished since the
 last point) and curve.png. Progress on stderr.
 
@@ -66,7 +67,7 @@ def train(algo: str, out: Path, minutes: float, steps: int, num_envs: int, speed
     venv = VecNormalize(VecMonitor(base), norm_obs=True, norm_reward=False)
     agent = make_agent(algo, venv, seed)
     curve = {"steps": [], "wall_s": [], "cost": [], "episodes": []}
-    t_start = time.perf_counter()
+    t_start, cpu0 = time.perf_counter(), time.process_time()
     budget = minutes * 60.0
 
     class Budget(BaseCallback):
@@ -92,7 +93,7 @@ def train(algo: str, out: Path, minutes: float, steps: int, num_envs: int, speed
             return time.perf_counter() - t_start < budget
 
     agent.learn(total_timesteps=steps, callback=Budget())
-    wall = time.perf_counter() - t_start
+    wall, cpu = time.perf_counter() - t_start, time.process_time() - cpu0
     tmp = out / "model.tmp.zip"
     agent.save(tmp)
     os.replace(tmp, out / "model.zip")
@@ -100,7 +101,7 @@ def train(algo: str, out: Path, minutes: float, steps: int, num_envs: int, speed
     with atomic_write(out / "obs_norm.npz", "wb") as f:
         np.savez(f, mean=rms.mean, var=rms.var, clip=venv.clip_obs, epsilon=venv.epsilon)
     info = {"algo": algo, "minutes_budget": minutes, "steps_budget": steps, "wall_s": wall,
-            "env_steps": int(agent.num_timesteps), "num_envs": num_envs,
+            "cpu_s": cpu, "env_steps": int(agent.num_timesteps), "num_envs": num_envs,
             "speeds_kmh": list(speeds), "seed": seed, "episode_s": episode_s,
             "torch_threads": 1, "hyperparameters": _hyper(agent), "curve": curve,
             "load_average": os.getloadavg()}

@@ -167,3 +167,30 @@ def test_sb3_adapter():
     assert not np.array_equal(obs[0], infos[0]["terminal_observation"])   # already reset
     with pytest.raises(ValueError, match="same_step"):
         sb3_vec_env(make(2))
+
+
+def test_rl_controller_runs_a_saved_agent(tmp_path):
+    """studies.control_rl.RLController: an (untrained) saved agent plays an episode of the
+    single env through the study's protocol, on observations normalised by the saved stats."""
+    pytest.importorskip("stable_baselines3")
+    import json
+    from envs.controllers import run_episode
+    from envs.sb3_adapter import sb3_vec_env
+    from studies.control_rl import RLController, make_agent
+    venv = sb3_vec_env(num_envs=2, **KW)
+    agent = make_agent("ppo", venv, seed=0)
+    agent.save(tmp_path / "model.zip")
+    mean, var = np.linspace(0, 1, 33), np.linspace(1, 2, 33)
+    np.savez(tmp_path / "obs_norm.npz", mean=mean, var=var, clip=10.0, epsilon=1e-8)
+    (tmp_path / "curve.json").write_text(json.dumps(
+        {"algo": "ppo", "env_steps": 0, "wall_s": 0.0, "num_envs": 2, "curve": {"steps": []}}))
+    ctl = RLController(tmp_path)
+    env = gym.make("MotorSuspensionControl-v0", **KW)
+    r = run_episode(env, ctl, seed=3)
+    assert r["steps"] == 10 and np.isfinite(r["cost"])
+    obs, _ = env.reset(seed=3)
+    x = np.clip((obs - mean) / np.sqrt(var + 1e-8), -10, 10).astype(np.float32)
+    assert np.array_equal(ctl(obs), agent.predict(x, deterministic=True)[0])
+    (tmp_path / "curve.json").write_text("{")
+    with pytest.raises(ValueError, match="curve.json"):
+        RLController(tmp_path)
