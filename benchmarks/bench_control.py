@@ -16,7 +16,8 @@ the ballasted track, control step 2 ms (4 Newmark steps):
   episodes with their resets (model build and settling, the passive normalisation episode
   cached after the first);
 * ``batch N=64``: ``NewmarkBatch.advance`` of 64 vehicles (random coefficients, 10 ms lag per
-  control step), per vehicle; ``vector env N=64 step``: ``MotorSuspensionControlVecEnv.step``
+  control step), per vehicle, on one thread and on two (``threads=2``); ``vector env N=64
+  step``: ``MotorSuspensionControlVecEnv.step``
   (``gymnasium.make_vec(..., num_envs=64, vectorization_mode="vector_entry_point")``) with
   random actions, per vehicle, resets excluded; ``vector env N=64 episode (0.5 s)``: whole 0.5 s
   episodes with their (auto)resets, per vehicle (seeds 1-64 every round: the models and
@@ -132,6 +133,7 @@ def main(argv=None):
     env = gym.make("MotorSuspensionControl-v0")
     steppers = [NewmarkStepper(Scenario(duration=2.5, seed=1 + i)) for i in range(N_VEC)]
     batch = NewmarkBatch(steppers[0], N_VEC)
+    batch2 = NewmarkBatch(steppers[0], N_VEC, threads=2)
     venv = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC,
                         vectorization_mode="vector_entry_point")
     venv_short = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC, episode_s=0.5,
@@ -144,6 +146,7 @@ def main(argv=None):
     for s in (1, 2):                       # the episode variant's seeds, normalised once
         env.reset(seed=s)
     batch_rate(batch, steppers, rng, 5)
+    batch_rate(batch2, steppers, rng, 5)
     vec_step_rate(venv, 1, rng, 5)
     load0 = load_average()
     rates: dict[str, list] = {}
@@ -155,6 +158,7 @@ def main(argv=None):
         row["env step"] = env_step_rate(env, 1, rng)
         row["env episode"] = env_episode_rate(env, (1, 2), rng)
         row[f"batch N={N_VEC}"] = batch_rate(batch, steppers, rng)
+        row[f"batch N={N_VEC}, 2 threads"] = batch_rate(batch2, steppers, rng)
         row[f"vector env N={N_VEC} step"] = vec_step_rate(venv, 1, rng)
         row[f"vector env N={N_VEC} episode (0.5 s)"] = vec_episode_rate(venv_short, 1, rng)
         for k, v in row.items():

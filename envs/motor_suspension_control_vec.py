@@ -26,6 +26,8 @@ the step that ended its episode, the returned observation is the new episode's f
 ``infos["final_obs"]`` / ``infos["final_info"]`` hold the last one (SB3's convention;
 ``envs.sb3_adapter`` uses it).
 
+``threads`` (default 1): threads for the loop over the vehicles (numba prange; same results).
+
 Infos: arrays (num_envs,) ``t``, ``cost_motion``, ``cost_rate``, ``contact_loss``, ``clipped``,
 each with its ``_key`` mask, as ``SyncVectorEnv`` aggregates them.
 """
@@ -50,8 +52,8 @@ AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetM
 class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 8, autoreset_mode="next_step", max_episode_steps=None,
-                 **env_kwargs):
+    def __init__(self, num_envs: int = 8, autoreset_mode="next_step", threads: int = 1,
+                 max_episode_steps=None, **env_kwargs):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ParameterError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         mode = AUTORESET_MODES.get(getattr(autoreset_mode, "value", autoreset_mode))
@@ -70,6 +72,9 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
         self.single_observation_space = e0.observation_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        if not (isinstance(threads, (int, np.integer)) and threads >= 1):
+            raise ParameterError(f"threads must be an integer >= 1, got {threads!r}")
+        self.threads = int(threads)
         self.batch: NewmarkBatch | None = None
         n = self.num_envs
         self._k = np.zeros(n, dtype=np.int64)
@@ -90,7 +95,7 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
                                  f"make it with track={options['track']!r} instead")
         obs, info = env.reset(seed=seed, options=options)
         if self.batch is None:
-            self.batch = NewmarkBatch(env.stepper, self.num_envs)
+            self.batch = NewmarkBatch(env.stepper, self.num_envs, self.threads)
         self.batch.load(i, env.stepper)
         self._k[i] = 0
         self._prev[i] = env._prev

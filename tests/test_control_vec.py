@@ -194,3 +194,21 @@ def test_rl_controller_runs_a_saved_agent(tmp_path):
     (tmp_path / "curve.json").write_text("{")
     with pytest.raises(ValueError, match="curve.json"):
         RLController(tmp_path)
+
+
+def test_batch_on_two_threads_gives_the_same_run():
+    sc = Scenario(duration=0.01, seed=3)
+    steppers = [NewmarkStepper(sc.replace(seed=s)) for s in (3, 4, 5)]
+    c = np.random.default_rng(2).uniform(2e3, 2e4, (5, 3, 8))
+    runs = []
+    for threads in (1, 2):
+        batch = NewmarkBatch(steppers[0], 3, threads=threads)
+        for i, st in enumerate(steppers):
+            batch.load(i, st)
+        for k in range(5):
+            batch.advance(4, c[k], lag_s=0.01, lag_update="chunk")
+        runs.append([batch.history("out_a", i).copy() for i in range(3)])
+    for a, b in zip(*runs):
+        assert np.array_equal(a, b)
+    with pytest.raises(ParameterError, match="threads"):
+        NewmarkBatch(steppers[0], 3, threads=0)

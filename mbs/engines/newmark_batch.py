@@ -46,6 +46,30 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
                            out_u[i], sensors[i], msq[i])
 
 
+# the same loop over threads (a function of its own: numba caches one kernel per function)
+@numba.njit(cache=True, fastmath=FAST, parallel=True)
+def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
+                c_ref, dc, ref, active, stale,
+                KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
+                Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
+                c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
+                has_contact, G, tol, qv, vv, av, qt, vt, at, P,
+                out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run):
+    for i in numba.prange(n0.shape[0]):
+        if not run[i]:
+            done[i] = n0[i]
+            continue
+        done[i] = _advance(n0[i], n_steps, hold[i], c_cmd[i], u_cmd[i], decay, mean_w,
+                           c_state[i], u_state[i], c_app[i], u_app[i], c_ref, dc[i], ref,
+                           active, stale[i], KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref[i],
+                           Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], f_load[i],
+                           c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel, L,
+                           mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
+                           qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
+                           out_q[i], out_v[i], out_a[i], out_P[i], out_zr[i], out_c[i],
+                           out_u[i], sensors[i], msq[i])
+
+
 # per-slot arrays: the stepper attribute each is copied from, with its shape past the slot axis
 _STATE = ("qv", "vv", "av", "qt", "vt", "at", "P", "c_state", "u_state", "c_app", "u_app",
           "_Av", "_Bv", "_gv", "_uv", "_Gv", "_Hv", "_Kinv", "_C", "_f_load")
@@ -55,10 +79,12 @@ _HISTORY = ("out_q", "out_v", "out_a", "out_P", "out_zr", "out_c", "out_u")
 class NewmarkBatch:
     """``n`` vehicles of ``template``'s model family stepped together (see the module)."""
 
-    def __init__(self, template: NewmarkStepper, n: int):
+    def __init__(self, template: NewmarkStepper, n: int, threads: int = 1):
         if not (isinstance(n, (int, np.integer)) and n >= 1):
             raise ParameterError(f"n (the number of vehicles) must be an integer >= 1, got {n!r}")
-        self.n = int(n)
+        if not (isinstance(threads, (int, np.integer)) and threads >= 1):
+            raise ParameterError(f"threads must be an integer >= 1, got {threads!r}")
+        self.n, self.threads = int(n), int(threads)
         self.template = tp = template
         self.dt, self.n_total = tp.dt, tp.n_total
         self.scenario_family = _family(tp.scenario)
@@ -171,7 +197,9 @@ class NewmarkBatch:
 
     def _call(self, args):
         """As NewmarkStepper._call: the compiled entry point, past numba's dispatcher."""
-        kernel = _advance_batch
+        kernel = _advance_batch_parallel if self.threads > 1 else _advance_batch
+        if self.threads > 1:
+            numba.set_num_threads(min(self.threads, numba.config.NUMBA_NUM_THREADS))
         if self._entry is None:
             kernel(*args)
             sig = tuple(kernel.typeof_pyval(a) for a in args)
