@@ -4,7 +4,9 @@
 envs.motor_suspension holds the design-search env, envs.evaluation the evaluation service it
 wraps (the conditions as a Scenario template, evaluate, the Table 1 baselines), envs.objective
 the objective and constraints; envs.motor_suspension_control the per-step control env of the
-hanger dampers, envs.controllers its classical controllers.
+hanger dampers (its vector env, the registered vector entry point, in
+envs.motor_suspension_control_vec; envs.sb3_adapter wraps it for stable-baselines3),
+envs.controllers its classical controllers.
 """
 from .evaluation import (Conditions, DesignConditions, Evaluation, evaluate, evaluate_over_speeds,
                          make_objective, on_bound)
