@@ -109,6 +109,11 @@ Arguments
     sensor_noise     None             (acc, stroke, stroke_vel) noise std
     params           None             Parameters of the passive design (default Table 1)
     lag_update       "chunk"          the lag's resolution: "chunk" (control step) or "step"
+    engine           "newmark"        or "exudyn": the Exudyn engine, each hanger damper an
+                                      Exudyn connector whose damping is set every step
+                                      (mbs.engines.exudyn.damping_stepper; semi-active only,
+                                      exact kinematics, 30-100x slower; the normalisation
+                                      episode stays the Newmark engine's)
     ===============  ===============  ====================================================
 
 Example
@@ -138,6 +143,7 @@ C_MIN = 100.0 + RD1005_OFF          # the rubber (Table 1 Cm) and the idle dampe
 C_MAX = 100.0 + RD1005_ON
 F_MAX = 1000.0
 ACTUATORS = ("semi-active", "active")
+ENGINES = ("newmark", "exudyn")
 DEFAULT_WEIGHTS = {"motor_z": 1.0, "motor_pitch": 1.0, "frame": 0.5, "rate": 0.01}
 OBSERVATION = tuple(name for name, _ in SENSORS) + ("speed_kmh",)
 N_OBS = N_SENSORS + 1
@@ -168,8 +174,12 @@ class MotorSuspensionControlEnv(gym.Env):
                  episode_s: float = 2.0, actuator: str = "semi-active", c_min: float = C_MIN,
                  c_max: float = C_MAX, f_max: float = F_MAX, lag_s: float = 0.01,
                  weights: dict | None = None, sensor_noise=None, params: Parameters | None = None,
-                 lag_update: str = "chunk"):
+                 lag_update: str = "chunk", engine: str = "newmark"):
         choice("actuator", actuator, ACTUATORS)
+        choice("engine", engine, ENGINES)
+        if engine == "exudyn" and actuator != "semi-active":
+            raise ParameterError("engine='exudyn' has the semi-active actuator only")
+        self.engine = engine
         self.actuator = actuator
         self.substeps = int(round(control_dt / ENGINE_DT))
         if self.substeps < 1 or abs(self.substeps * ENGINE_DT - control_dt) > 1e-12:
@@ -255,8 +265,9 @@ class MotorSuspensionControlEnv(gym.Env):
         s = seed if seed is not None else int(self.np_random.integers(2 ** 31 - 1))
         self.scenario = sc = self.scenario_for(**cond, seed=s)
         with single_thread():
-            self.stepper = st = self._steppers.get(sc, lambda: NewmarkStepper(sc))
-            self._norm = passive_norm(st, self.settle_steps)
+            self.stepper = st = self._steppers.get(sc, lambda: _stepper(self.engine, sc))
+            # the normalisation episode: the Newmark engine's (the Exudyn stepper holds one)
+            self._norm = passive_norm(getattr(st, "_geo", st), self.settle_steps)
             st.reset()
             if self.settle_steps:
                 chunk = st.advance(self.settle_steps, st.c_passive)
@@ -331,6 +342,13 @@ class MotorSuspensionControlEnv(gym.Env):
     def normalisation(self) -> dict:
         """The normalisation episode's mean squares (J_z0 m²/s⁴, J_b0 rad²/s⁴, J_f0 m²/s⁴)."""
         return dict(zip(("motor_z", "motor_pitch", "frame"), map(float, self._norm)))
+
+
+def _stepper(engine: str, sc: Scenario):
+    if engine == "exudyn":
+        from mbs.engines.exudyn.damping_stepper import ExudynDampingStepper
+        return ExudynDampingStepper(sc)
+    return NewmarkStepper(sc)
 
 
 def register() -> None:

@@ -1,12 +1,13 @@
-"""The control env's semi-active dampers on the Exudyn engine (mbs.engines.exudyn.damping_replay):
-the hanger connectors' damping set before every step to the coefficients the Newmark env applied
-under random actions gives the Newmark env's run."""
+"""The control env's semi-active dampers on the Exudyn engine: the hanger connectors' damping set
+before every step, to the coefficients a Newmark env run applied (mbs.engines.exudyn.
+damping_replay) or interactively (engine="exudyn", mbs.engines.exudyn.damping_stepper), gives
+the Newmark env's run under random actions."""
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers the envs)
-from mbs import simulate
+from mbs import ParameterError, simulate
 
 pytest.importorskip("exudyn")
 from mbs.engines.exudyn.damping_replay import replay  # noqa: E402
@@ -39,3 +40,34 @@ def test_exudyn_replay_of_random_actions_agrees_with_the_newmark_env():
     for key in SIGNALS:
         assert nrms(res.signal(key), ref.signal(key)) <= 1e-5, key
     assert nrms(passive.signal("motor1_z_acc"), ref.signal("motor1_z_acc")) > 1e-2
+
+
+def test_exudyn_env_agrees_with_the_newmark_env_on_random_actions():
+    """MotorSuspensionControl-v0 with engine="exudyn" (the hanger connectors' damping set each
+    step, the solve stepped chunk by chunk) against the Newmark env: the same random actions,
+    the runs within 1e-5 nRMS, the observations (float32) and rewards within 1e-5."""
+    kw = {"settle_s": 0.05, "episode_s": 0.1}
+    acts = np.random.default_rng(1).uniform(-1, 1, (50, 8)).astype(np.float32)
+    out = {}
+    for engine in ("newmark", "exudyn"):
+        env = gym.make("MotorSuspensionControl-v0", engine=engine, **kw)
+        obs = [env.reset(seed=3)[0]]
+        rew = []
+        for a in acts:
+            o, r, _, tr, _ = env.step(a)
+            obs.append(o)
+            rew.append(r)
+        assert tr
+        out[engine] = (env, np.array(obs, dtype=float), np.array(rew))
+    (e1, o1, r1), (e2, o2, r2) = out["newmark"], out["exudyn"]
+    assert e2.unwrapped.episode_result().engine == "exudyn"
+    for key in SIGNALS:
+        assert nrms(e2.unwrapped.episode_result().signal(key),
+                    e1.unwrapped.episode_result().signal(key)) <= 1e-5, key
+    for j in range(32):
+        assert nrms(o2[:, j], o1[:, j]) <= 1e-5, j
+    assert np.max(np.abs(r2 - r1) / np.abs(r1)) <= 1e-5
+    obs, _ = e2.reset(seed=4)          # a reset stops the running solve and starts another
+    assert obs.shape == (33,)
+    with pytest.raises(ParameterError, match="semi-active"):
+        gym.make("MotorSuspensionControl-v0", engine="exudyn", actuator="active", **kw)

@@ -121,16 +121,9 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     n = n0
     while n < end:
         n1 = min(end, n + hold)
-        changed = stale[0]
-        for h in range(nh):
-            new = c_cmd[h] + (c_state[h] - c_cmd[h]) * mean_w
-            if new != c_app[h]:
-                changed = True
-            c_app[h] = new
-            c_state[h] = c_cmd[h] + (c_state[h] - c_cmd[h]) * decay
-            if active:
-                u_app[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * mean_w
-                u_state[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * decay
+        changed = _lag_block(c_cmd, c_state, c_app, decay, mean_w) or stale[0]
+        if active:
+            _lag_block(u_cmd, u_state, u_app, decay, mean_w)
         if active:
             for i in range(nv):
                 acc = fg[i]
@@ -169,6 +162,34 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             out_c[k] = c_app
             out_u[k] = u_app
         n = n1
+    _chunk_outputs(n0, end, out_a, out_P, qv, vv, q_ref, S, Fw, Wh, sensors, msq)
+    return end
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _lag_block(cmd, state, applied, decay, mean_w):
+    """One block of the first-order lag, in place: ``applied`` = the lagged response's mean
+    over the block, command + (state at its start - command) mean_w; ``state`` decays towards
+    the command by ``decay``. Returns whether ``applied`` changed."""
+    changed = False
+    for h in range(cmd.shape[0]):
+        new = cmd[h] + (state[h] - cmd[h]) * mean_w
+        if new != applied[h]:
+            changed = True
+        applied[h] = new
+        state[h] = cmd[h] + (state[h] - cmd[h]) * decay
+    return changed
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _chunk_outputs(n0, end, out_a, out_P, qv, vv, q_ref, S, Fw, Wh, sensors, msq):
+    """The chunk of steps n0 + 1 .. end: ``msq`` (MEAN_SQUARES over its steps, msq[3] the
+    smallest contact force) and ``sensors`` (SENSORS) from the histories and the state at its
+    end (qv, vv)."""
+    nh = Wh.shape[0]
+    nv = qv.shape[0]
+    nm = S.shape[0]
+    n_steps = end - n0
     # the chunk's mean squares, from the histories
     for k in range(3):
         msq[k] = 0.0
@@ -211,7 +232,6 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             sv += Wh[h, i] * vv[i]
         sensors[2 * nm + nh + h] = st
         sensors[2 * nm + 2 * nh + h] = sv
-    return end
 
 
 @numba.njit(cache=True, fastmath=FAST)
