@@ -112,7 +112,7 @@ Arguments
     engine           "newmark"        or "exudyn": the Exudyn engine, each hanger damper an
                                       Exudyn connector whose damping is set every step
                                       (mbs.engines.exudyn.damping_stepper; semi-active only,
-                                      exact kinematics, 30-100x slower; the normalisation
+                                      exact kinematics, much slower; the normalisation
                                       episode stays the Newmark engine's)
     ===============  ===============  ====================================================
 

@@ -9,7 +9,7 @@ solve is one blocking call, so it runs in a worker thread whose pre-step functio
 the next chunk's coefficients: ``advance`` hands them over and waits until the chunk's last
 step is done. The sensors and mean squares come from the recorded histories through the
 Newmark stepper's own ``_chunk_outputs``. Semi-active only (no active forces); a reset builds
-a new Exudyn system (about a second) and stops the previous solve.
+a new Exudyn system and stops the previous solve.
 """
 from __future__ import annotations
 
