@@ -63,6 +63,9 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
         if max_episode_steps is not None:
             raise ParameterError("max_episode_steps: the episode's length is episode_s / "
                                  "control_dt; set episode_s")
+        if env_kwargs.get("engine", "newmark") != "newmark":
+            raise ParameterError("the vector env steps the Newmark engine only (engine="
+                                 f"'newmark'); got engine={env_kwargs['engine']!r}")
         self.num_envs = int(num_envs)
         self.autoreset_mode = mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}

@@ -46,6 +46,8 @@ def test_make_vec_spaces_and_metadata():
         make(2, autoreset_mode="never")
     with pytest.raises(ParameterError, match="num_envs"):
         make(0)
+    with pytest.raises(ParameterError, match="Newmark"):
+        make(2, engine="exudyn")
 
 
 def run(venv, acts, seed):
