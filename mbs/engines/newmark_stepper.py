@@ -122,16 +122,9 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     n = n0
     while n < end:
         n1 = min(end, n + hold)
-        changed = stale[0]
-        for h in range(nh):
-            new = c_cmd[h] + (c_state[h] - c_cmd[h]) * mean_w
-            if new != c_app[h]:
-                changed = True
-            c_app[h] = new
-            c_state[h] = c_cmd[h] + (c_state[h] - c_cmd[h]) * decay
-            if active:
-                u_app[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * mean_w
-                u_state[h] = u_cmd[h] + (u_state[h] - u_cmd[h]) * decay
+        changed = _lag_block(c_cmd, c_state, c_app, decay, mean_w) or stale[0]
+        if active:
+            _lag_block(u_cmd, u_state, u_app, decay, mean_w)
         if active:
             for i in range(nv):
                 acc = fg[i]
@@ -170,6 +163,34 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             out_c[k] = c_app
             out_u[k] = u_app
         n = n1
+    _chunk_outputs(n0, end, out_a, out_P, qv, vv, q_ref, S, Fw, Wh, sensors, msq)
+    return end
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _lag_block(cmd, state, applied, decay, mean_w):
+    """One block of the first-order lag, in place: ``applied`` = the lagged response's mean
+    over the block, command + (state at its start - command) mean_w; ``state`` decays towards
+    the command by ``decay``. Returns whether ``applied`` changed."""
+    changed = False
+    for h in range(cmd.shape[0]):
+        new = cmd[h] + (state[h] - cmd[h]) * mean_w
+        if new != applied[h]:
+            changed = True
+        applied[h] = new
+        state[h] = cmd[h] + (state[h] - cmd[h]) * decay
+    return changed
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _chunk_outputs(n0, end, out_a, out_P, qv, vv, q_ref, S, Fw, Wh, sensors, msq):
+    """The chunk of steps n0 + 1 .. end: ``msq`` (MEAN_SQUARES over its steps, msq[3] the
+    smallest contact force) and ``sensors`` (SENSORS) from the histories and the state at its
+    end (qv, vv)."""
+    nh = Wh.shape[0]
+    nv = qv.shape[0]
+    nm = S.shape[0]
+    n_steps = end - n0
     # the chunk's mean squares, from the histories
     for k in range(3):
         msq[k] = 0.0
@@ -212,7 +233,6 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             sv += Wh[h, i] * vv[i]
         sensors[2 * nm + nh + h] = st
         sensors[2 * nm + 2 * nh + h] = sv
-    return end
 
 
 class Chunk:
@@ -309,6 +329,7 @@ class NewmarkStepper:
         self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
         self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
         self._entry = None
+        self._lag_weights = {}
         self.reset()
 
     def reset(self) -> np.ndarray:
@@ -335,6 +356,7 @@ class NewmarkStepper:
         self.n = 0
         self.out_q[0], self.out_v[0], self.out_a[0], self.out_P[0] = self.qv, self.vv, self.av, self.P
         self.out_c[0], self.out_u[0] = self.c_state, self.u_state
+        self._static_args()
         if trk is not None:
             self.out_zr[0] = model.rail_modes(0) @ model.u0[:trk.NM]
         return self.sensors_now()
@@ -380,35 +402,51 @@ class NewmarkStepper:
                  else np.ascontiguousarray(force, dtype=float).reshape(N_DAMPERS))
         if lag_update not in LAG_UPDATES:
             raise ParameterError(f"lag_update must be one of {LAG_UPDATES}, got {lag_update!r}")
-        hold = 1 if lag_update == "step" else n_steps
-        if lag_s > 0:
-            decay = math.exp(-hold * self.dt / lag_s)
-            mean_w = lag_s / (hold * self.dt) * (1.0 - decay)
-        else:
-            decay = mean_w = 0.0
+        return self._step_chunk(n_steps, c_cmd, lag_s, u_cmd, active, lag_update == "step")
+
+    def _step_chunk(self, n_steps, c_cmd, lag_s, u_cmd, active, per_step) -> Chunk:
+        """advance() past its argument checks (c_cmd, u_cmd: float (8,) arrays; the callers
+        have checked them): the env's step calls it directly."""
+        hold = 1 if per_step else n_steps
+        key = (lag_s, hold)
+        lag = self._lag_weights.get(key)
+        if lag is None:
+            if lag_s > 0:
+                decay = math.exp(-hold * self.dt / lag_s)
+                lag = (decay, lag_s / (hold * self.dt) * (1.0 - decay))
+            else:
+                lag = (0.0, 0.0)
+            self._lag_weights[key] = lag
         if lag_s == 0 or ((c_cmd == self.c_state).all() and (u_cmd == self.u_state).all()):
             hold = n_steps          # nothing moves within the chunk: one kernel call
-        m = self.model
-        args = (self.n, n_steps, hold, c_cmd, u_cmd, decay, mean_w, self.c_state,
-                        self.u_state, self.c_app, self.u_app, self.c_passive, self._dc,
-                        self._ref, active, self._stale, self.KaM, self.C0, self.Wh, self.a1,
-                        self.M, self.fg, self.fu, self.Fw, self.S, m.q_ref,
-                        self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
-                        self._C, self._f_load,
-                        self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
-                        self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
-                        self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
-                        self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
-                        self.out_c, self.out_u, self._sensors, self._msq)
+        # the arguments that stay put between resets are prebuilt (_static_args)
+        args = ((self.n, n_steps, hold, c_cmd, u_cmd) + lag + self._args_mid + (active,)
+                + self._args_tail)
         done = self._call(args)
         if done != self.n + n_steps:
             self.n = done
             raise SolverError(
                 "Newmark step failed (contact iteration did not converge or the state became "
-                "non-finite; try a smaller dt or check the damping)", float(m.t[done]))
+                "non-finite; try a smaller dt or check the damping)", float(self.model.t[done]))
         self.n = done
         return Chunk(self._sensors.copy(), self._msq[:3].copy(), float(self._msq[3]), done,
                      done * self.dt)
+
+    def _static_args(self) -> None:
+        """The kernel's arguments that only a reset changes (the state arrays are replaced
+        there), as two tuples around ``active``."""
+        m = self.model
+        self._args_mid = (self.c_state, self.u_state, self.c_app, self.u_app, self.c_passive,
+                          self._dc, self._ref)
+        self._args_tail = (self._stale, self.KaM, self.C0, self.Wh, self.a1,
+                           self.M, self.fg, self.fu, self.Fw, self.S, m.q_ref,
+                           self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
+                           self._C, self._f_load,
+                           self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
+                           self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
+                           self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
+                           self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
+                           self.out_c, self.out_u, self._sensors, self._msq)
 
     def _call(self, args):
         """_advance(*args). The first call goes through numba's dispatcher (compiling or loading
