@@ -117,6 +117,11 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     reached (n0 + n_steps on success)."""
     nh = c_state.shape[0]
     nv = qv.shape[0]
+    # no rubber ladders (the stepper's hangers are viscous, mount_model "viscous"): the
+    # engine's march takes their (empty) arrays
+    no_w, no_r = np.zeros((0, nv)), np.zeros((nv, 0))
+    no_b, no_1 = np.zeros((0, 0)), np.zeros(0)
+    no_f = np.zeros((out_q.shape[0], 0))
     nm = S.shape[0]
     end = n0 + n_steps
     n = n0
@@ -156,7 +161,8 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             _matvec(Kinv, f_load, gv)
         done = newmark._march(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
                               wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
-                              tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr)
+                              tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
+                              no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f)
         if done != n1:
             return done
         for k in range(n + 1, n1 + 1):
@@ -263,6 +269,10 @@ class NewmarkStepper:
         if scenario.motor != "elastic":
             raise ParameterError(f"the stepper needs the hanger dampers: motor must be 'elastic', "
                                  f"got {scenario.motor!r}")
+        if scenario.mount_model != "viscous":
+            raise ParameterError("the stepper's dampers take the place of viscous hangers: "
+                                 "mount_model must be 'viscous' (a hysteretic hanger's ladder "
+                                 f"state is not stepped), got {scenario.mount_model!r}")
         self.scenario = sc = scenario
         if model is None:
             # as simulate() builds it: BLAS on one thread gives the same rounding

@@ -34,6 +34,7 @@ def replay(stepper, newton: str = "exudyn"):
     mbs = system.mbs
     names = [f"motor{i}_K{h[1:]}" for i, h in HANGERS]
     objects = [system.items[n] for n in names]
+    system.declare_varied(names, "damping", "the replayed semi-active damper coefficients")
     c_hist = stepper.damping_history()
     inner = system._pre_step
     step_of = system.build.step_of

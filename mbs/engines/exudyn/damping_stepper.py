@@ -56,7 +56,9 @@ class ExudynDampingStepper:
         from .system import ExudynSystem
         self._stop()
         self.system = sysm = self._system = ExudynSystem(self.model, "exact")
-        objects = [sysm.items[f"motor{i}_K{h[1:]}"] for i, h in HANGERS]
+        names = [f"motor{i}_K{h[1:]}" for i, h in HANGERS]
+        objects = [sysm.items[n] for n in names]
+        sysm.declare_varied(names, "damping", "the semi-active damper coefficients")
         self.n = 0
         self._granted = 0
         self.c_state = self.c_passive.copy()

@@ -145,6 +145,7 @@ class ExudynSystem:
             for con in self.build.contact_connectors:
                 self._item_skip[("object", int(con))] = ("offset",)
         self._items0 = checks.item_snapshot(self.mbs, self._item_skip)
+        self._varied_notes: list[str] = []
         self._released = False
 
     # --- outputs ----------------------------------------------------------------------------
@@ -252,7 +253,19 @@ class ExudynSystem:
         res.inputs["integrator"] = info["integrator"]
         if info["spectralRadius"] is not None:
             res.inputs["spectral_radius"] = info["spectralRadius"]
+        res.warnings.extend(self._varied_notes)
         return res
+
+    def declare_varied(self, names, field: str, why: str) -> None:
+        """Items ``names`` (of ``items``) whose ``field`` the caller sets during runs on purpose
+        (a semi-active damper's coefficient, say): result() accepts the change and says in its
+        warnings that the Result's signals of those items use the scenario's values (``why``)."""
+        for name in names:
+            key = ("object", int(self.items[name]))
+            self._item_skip[key] = tuple(self._item_skip.get(key, ())) + (field,)
+        self._items0 = checks.item_snapshot(self.mbs, self._item_skip)
+        self._varied_notes.append(f"{', '.join(names)}: {field} varied during the run ({why}); "
+                                  "their force signals in this Result use the scenario's values")
 
     def _model_at(self, m: int):
         """The model of this scenario at m times its step, for a run Exudyn took at that step:
