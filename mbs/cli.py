@@ -289,16 +289,23 @@ def _print_param_notes(loaded) -> None:
 
 def _check_output(option: str, path: str | None, suffixes: tuple) -> None:
     """Refuse, before any work, an output file in a missing or unwritable folder, a name that is
-    a folder, or a wrong extension."""
+    a folder, a block device or socket, or a wrong extension. An existing character device or
+    FIFO (/dev/null, /dev/stdout) is written through, not replaced (mbs.util.fileio)."""
     if path is None:
         return
     import os
     from pathlib import Path
 
-    from .util.fileio import writable_folder
+    from .util.fileio import output_kind, writable_folder
     p = Path(path)
     if p.is_dir() or path.endswith((os.sep, "/")):
         raise ParameterError(f"{option}: {path!r} is a folder; give a file name")
+    kind = output_kind(p)
+    if kind == "through":
+        return
+    if kind == "refused":
+        raise ParameterError(f"{option}: {path!r} is not a regular file (a block device or a "
+                             "socket); it is not written over; give a file name")
     if suffixes and p.suffix.lower() not in suffixes:
         raise ParameterError(f"{option}: {path!r} must end in {' or '.join(suffixes)}")
     if not p.parent.is_dir():
@@ -308,15 +315,48 @@ def _check_output(option: str, path: str | None, suffixes: tuple) -> None:
         raise ParameterError(f"{option}: {path!r} cannot be written: {why}")
 
 
-def _check_outputs(*specs) -> None:
-    """``_check_output`` for each (option, path, suffixes), and one file per name: two options
-    naming one file would leave only the last written."""
+def _same_file(a: str, b: str) -> bool:
+    """Whether two names reach one file: by device and inode where both exist (symlinks, hard
+    links, sub/../), else by their resolved paths."""
     import os
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _input_paths(inputs) -> list[tuple[str, str]]:
+    """(option, path) of the given inputs; an option may give a list of paths."""
+    out = []
+    for option, value in inputs:
+        for path in (value if isinstance(value, (list, tuple)) else (value,)):
+            if path is not None:
+                out.append((option, str(path)))
+    return out
+
+
+def _check_outputs(*specs, inputs=()) -> None:
+    """``_check_output`` for each (option, path, suffixes), one file per name (two options
+    naming one file would leave only the last written), and no output that is one of the
+    command's ``inputs`` ((option, path or list of paths), compared by device and inode, so
+    also through links): it would be destroyed before or while it is read. Inputs that are
+    not regular files (a FIFO would block forever) are refused too."""
+    import os
+
+    from .util.fileio import check_input, output_kind
+    given = _input_paths(inputs)
+    for option, path in given:
+        check_input(path, option)
     seen = {}
     for option, path, suffixes in specs:
         _check_output(option, path, suffixes)
-        if path is None:
+        if path is None or output_kind(path) == "through":
             continue
+        for in_option, in_path in given:
+            if _same_file(path, in_path):
+                raise ParameterError(
+                    f"{option} {path!r} is the input {in_option} {in_path!r}: writing it would "
+                    "destroy the input; give the output another name")
         real = os.path.realpath(path)
         if real in seen:
             raise ParameterError(f"{option} and {seen[real]} name the same file {path!r}; give "
@@ -520,7 +560,8 @@ def _check_run_outputs(args) -> list[str]:
     _check_outputs(("--output", args.output, (".npz", ".csv")), ("--json", args.json, ()),
                    ("--plot", args.plot, (".png", ".pdf", ".svg")),
                    *((o.cli, getattr(args, _dest(o.cli)), ()) for o in declared
-                     if o.output == "file"))
+                     if o.output == "file"),
+                   inputs=(("--profile", args.profile), ("--params", args.params)))
     for o in declared:
         if o.output == "folder":
             _check_folder(o.cli, getattr(args, _dest(o.cli)))
@@ -550,7 +591,8 @@ def _simulate(args) -> int:
 
 
 def _modes(args) -> int:
-    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")),
+                   inputs=(("--params", args.params),))
     if args.plot_modes < 1:
         raise ParameterError(f"--plot-modes must be at least 1, got {args.plot_modes}")
     from .analysis.modes import modal_table, plot_modes
@@ -594,7 +636,7 @@ IRREGULARITY_CONVENTION = "z positive down (rail below its design level)"
 
 
 def _irregularity(args) -> int:
-    _check_output("--output", args.output, (".csv", ".npz"))
+    _check_outputs(("--output", args.output, (".csv", ".npz")))
     if not (np.isfinite(args.dx) and 0 < args.dx <= 10.0):
         raise ParameterError(f"--dx must be in (0, 10] m, got {args.dx}")
     if not (np.isfinite(args.length) and 0 < args.length <= 1e6):
@@ -640,7 +682,7 @@ def _irregularity(args) -> int:
 
 
 def _animate(args) -> int:
-    _check_output("--out", args.out, (".gif", ".mp4"))
+    _check_outputs(("--out", args.out, (".gif", ".mp4")), inputs=(("NPZ", args.npz),))
     from .analysis.animate import animate
     factor = animate(args.npz, args.out, exaggeration=args.exaggeration, fps=args.fps,
                      slowdown=args.slowdown, start=args.start, length=args.length)
@@ -662,7 +704,7 @@ def _cache(args) -> int:
 
 
 def _params_command(args) -> int:
-    _check_output("--export", args.export, (".toml",))
+    _check_outputs(("--export", args.export, (".toml",)), inputs=(("--params", args.params),))
     from .physics.paramfiles import export_toml, table
     loaded = _loaded(args)
     for w in loaded.warnings:
@@ -678,7 +720,8 @@ def _params_command(args) -> int:
 
 
 def _compare(args) -> int:
-    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")),
+                   inputs=(("MEASURED", args.measured), ("RUN", args.run)))
     from .analysis import compare
     c = compare.compare(args.measured, args.run, args.signal, args.band, args.discard)
     print(compare.summary(c))

@@ -241,7 +241,9 @@ def _read_cached(path: str, mtime_ns: int, size: int) -> MeasuredProfile:
 
 def read(path) -> MeasuredProfile:
     """The profile in ``path`` (checked, cached on the file's path, mtime and size)."""
+    from ..util.fileio import check_input
     p = Path(path)
+    check_input(p, "--profile")        # a FIFO would block the reader forever
     try:
         st = p.stat()
     except OSError as exc:

@@ -108,8 +108,10 @@ def _raw(path: Path) -> dict:
 
 def read_file(path) -> ParamFile:
     """Read and check one parameter file (module docstring); values in the model's convention."""
+    from ..util.fileio import check_input
     path = Path(path)
     name = str(path)
+    check_input(path, "--params")      # a FIFO would block the reader forever
     raw = _raw(path)
     conv = raw.get("convention", "per-rail")
     if conv not in CONVENTIONS:

@@ -8,6 +8,16 @@ on an exception (full disk, Ctrl-C, a failed writer) the temporary file is remov
 is left as it was. A process killed with SIGKILL inside the block can leave only its own
 ``*.tmp`` file behind, never a torn ``path``.
 
+Targets that are not regular files (``output_kind``): a character device (``/dev/null``,
+``/dev/stdout`` on a terminal, ``/dev/tty``) or a FIFO with a reader (``/dev/stdout`` into a
+pipe) is written *through*: the content goes to a temporary file elsewhere, then is copied
+into the device, which stays a device (``--json /dev/null`` discards). A FIFO without a
+reader is refused at once (opened without blocking), never waited on; a block device, a
+socket or a folder is refused (OSError naming it). Nothing here ever replaces a device node.
+
+Inputs: ``check_input(path, what)`` refuses, before it is opened, an input that is not a
+regular file (a FIFO would block its reader forever, a device would stream without end).
+
 Reading: ``read_or_none(path, load, what)`` runs ``load(path)`` and turns *any* failure to read
 (missing file aside) into ``None`` with one message on stderr naming the file, so that the
 caller rebuilds or skips it; a bad file never becomes an error that persists from run to run.
@@ -15,9 +25,13 @@ caller rebuilds or skips it; a bad file never becomes an error that persists fro
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import secrets
+import shutil
+import stat
 import sys
+import tempfile
 from pathlib import Path
 
 _WARNED: set = set()
@@ -41,12 +55,79 @@ def temp_name(path, keep_suffix: bool = False) -> Path:
     return p.with_name(f".{p.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
 
 
+def output_kind(path) -> str:
+    """How an output ``path`` is written: "file" (a regular file or a new name: atomically
+    replaced), "through" (an existing character device or FIFO: written into, not replaced),
+    or "refused" (a block device, a socket, a folder)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return "file"
+    if stat.S_ISREG(mode):
+        return "file"
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        return "through"
+    return "refused"
+
+
+def _kind_name(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def check_input(path, what: str) -> None:
+    """ParameterError, before ``path`` is opened, if it exists and is not a regular file (a FIFO
+    would block the reader forever, a device stream without end). A missing file is left to
+    the reader's own message."""
+    from .errors import ParameterError
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return
+    if not stat.S_ISREG(mode):
+        raise ParameterError(f"{what}: {str(path)!r} is {_kind_name(mode)}, not a regular file; "
+                             "give a file")
+
+
+def _write_through(src: Path, path: Path) -> None:
+    """Copy ``src`` into the existing device or FIFO ``path``, which stays what it is. A FIFO
+    nobody reads is refused (ENXIO from the non-blocking open), not waited on."""
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+    except OSError as exc:
+        if exc.errno == errno.ENXIO:
+            raise OSError(exc.errno, f"{path} is a FIFO that nobody reads") from None
+        raise
+    os.set_blocking(fd, True)
+    with os.fdopen(fd, "wb") as out, open(src, "rb") as f:
+        shutil.copyfileobj(f, out)
+
+
 @contextlib.contextmanager
 def atomic_path(path, keep_suffix: bool = True):
     """``with atomic_path(path) as tmp: writer(tmp)``, for writers that take a file name; ``path``
     appears complete when the block ends (fsynced, then ``os.replace``), or not at all (the
-    temporary file is removed on any exception)."""
+    temporary file is removed on any exception). A character device or a FIFO is written
+    through, never replaced; a block device, socket or folder is refused (module docstring)."""
     path = Path(path)
+    kind = output_kind(path)
+    if kind == "refused":
+        raise OSError(f"{path} is {_kind_name(os.stat(path).st_mode)}; it is not replaced")
+    if kind == "through":
+        fd, name = tempfile.mkstemp(suffix=path.suffix if keep_suffix else ".tmp", prefix=".mbs.")
+        os.close(fd)
+        tmp = Path(name)
+        try:
+            yield tmp
+            _write_through(tmp, path)
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+        return
     tmp = temp_name(path, keep_suffix)
     try:
         yield tmp
