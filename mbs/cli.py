@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from collections.abc import Callable
@@ -650,6 +651,7 @@ def _irregularity(args) -> int:
         raise ParameterError(
             f"--dx {args.dx} m is too coarse for the shortest wavelength {shortest:g} m: the samples "
             f"would alias it; use --dx <= {shortest / 2:g} m (or a longer --wavelengths MIN)")
+    _check_irregularity_memory(args)
     if args.dx > shortest / 4:
         print(f"warning: --dx {args.dx} m gives fewer than 4 samples per shortest wavelength "
               f"({shortest:g} m): linear interpolation between them is poor", file=sys.stderr)
@@ -679,6 +681,24 @@ def _irregularity(args) -> int:
               f"wavelengths {band[0]:g}-{band[1]:g} m; the spectrum's own RMS over that band is "
               f"{irregularity.band_rms(args.spectrum, band) * 1e3:.3f} mm)", file=sys.stderr)
     return status
+
+
+IRREGULARITY_BYTES_PER_POINT = 96   # x, z, the interpolation's temporaries, the CSV's columns
+                                    # (tracemalloc peak 80 B a point, 1e6 points)
+
+
+def _check_irregularity_memory(args) -> None:
+    """Refuse, before any work, a sample whose arrays would not fit in the memory available
+    (as simulate's check_memory does for its histories)."""
+    from .util import memory
+    points = math.floor(args.length / args.dx) + 1
+    need, have = points * IRREGULARITY_BYTES_PER_POINT, memory.available_memory()
+    if have is not None and need > have:
+        raise ParameterError(
+            f"--length {args.length:g} m at --dx {args.dx:g} m is {points:.4g} points, about "
+            f"{need / 1e9:.3g} GB in memory, more than the {have / 1e9:.1f} GB available (free "
+            "memory, the process's ulimit -v and its cgroup's limit): raise --dx or shorten "
+            "--length")
 
 
 def _animate(args) -> int:

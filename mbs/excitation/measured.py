@@ -323,6 +323,8 @@ class Placed:
         keep = (f > 0) & (S > 0)
         f, S = f[keep], S[keep] / (2 * np.pi)
         fq = np.asarray(omega, dtype=float) / (2 * np.pi)
+        if f.size == 0:         # a profile without undulation in the band (all zero): a smooth
+            return np.zeros_like(fq)   # track, as the time-domain engines run on it
         return np.exp(np.interp(np.log(np.maximum(fq, f[0])), np.log(f), np.log(S)))
 
     def used(self, s_first: float, s_last: float) -> tuple:

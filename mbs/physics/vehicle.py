@@ -162,6 +162,11 @@ def check_rotor(p: Parameters) -> None:
     """Refuse a separate rotor the model cannot hold: Mr >= Mw (the wheelset would keep no mass),
     or a magnetic pull at or above the bearings' stiffness in bounce (k_ump >= 2 Kbr) or in
     relative pitch (k_ump Lr^2/12 >= 2 Kbr Lbr^2): the rotor would be pulled onto the stator."""
+    if not p.Kbr > 0:
+        raise ParameterError(
+            f"Kbr = {p.Kbr:g} N/m: with a separate rotor (motor_rotor='separate') the rotor rests "
+            "on its two bearings alone; a zero bearing stiffness leaves it unsupported (the "
+            "magnetic pull would draw it onto the stator); give a positive value")
     if p.Mr >= p.Mw:
         raise ParameterError(
             f"Mr = {p.Mr:g} kg (rotor mass) must be smaller than Mw = {p.Mw:g} kg: with a separate "
@@ -180,6 +185,29 @@ def check_rotor(p: Parameters) -> None:
             f"unbalanced magnetic pull in relative pitch k_ump Lr^2/12 = {kp:.4g} N m/rad is at "
             f"or above the bearing pitch stiffness 2 Kbr Lbr^2 = {kbp:.4g} N m/rad (margin "
             f"{kbp - kp:.4g} N m/rad): the rotor would tilt onto the stator; raise Kbr or Lbr")
+
+
+def check_support(p: Parameters, motor: str) -> None:
+    """Refuse a zero stiffness that leaves a body of the vehicle statically unsupported, by name:
+    Km1 or Km2 = 0 with hung motors ("elastic", "isolated": the motor would pivot about its
+    other hanger, its pitch held by nothing but the weak bearing Kmb), Kpz = 0 on wheels (the
+    frames would rest on the motors' bearings Kmb, or on nothing with lumped motors)."""
+    if motor in ("elastic", "isolated"):
+        zero = [k for k in ("Km1", "Km2") if not getattr(p, k) > 0]
+        if zero:
+            other = {"Km1": "Km2", "Km2": "Km1"}
+            why = (f"each motor would hang on {other[zero[0]]} alone and pivot about it, its "
+                   f"pitch held only by the bearing Kmb = {p.Kmb:g} N/m" if len(zero) == 1
+                   else "the motors would hang on nothing but the bearing Kmb")
+            raise ParameterError(
+                f"a statically unsupported motor (zero: {', '.join(zero)}): {why}, metres of "
+                "sag; give positive hanger stiffnesses (--motor lumped takes each motor as part "
+                "of its frame, without hangers)")
+    if motor != "isolated" and not p.Kpz > 0:
+        raise ParameterError(
+            f"Kpz = {p.Kpz:g} N/m: with no primary suspension the bogie frames would rest on "
+            f"{'the motor bearings Kmb = ' + format(p.Kmb, 'g') + ' N/m' if motor == 'elastic' else 'nothing'}"
+            " (statically unsupported: metres of sag); give a positive value")
 
 
 def carbody_bending_modes(carbody: str, carbody_modes) -> int:

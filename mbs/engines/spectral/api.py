@@ -10,6 +10,7 @@ from ...analysis import motor_health
 from ...util.errors import ParameterError
 from ...physics.parameters import plausibility_warnings
 from ...physics.scenario import Scenario
+from ...physics.vehicle import check_support
 from .linear import LINEAR_SYMBOLS, _design_split, _linear_cached, other_values
 from .inputs import input_psd
 from .result import SpectralResult, force_dels
@@ -259,7 +260,16 @@ def evaluate_batch(sc: Scenario, designs, symbols: tuple | None = None, keys=Non
     want = lambda key: keys is None or key in keys
     P0 = sc.params.static_wheel_load
 
+    held = (("Km1", "Km2") if sc.motor in ("elastic", "isolated") else ()) + (
+        ("Kpz",) if sc.motor != "isolated" else ())     # mbs.physics.vehicle.check_support
+    support = [i for i, s in enumerate(symbols) if s in held]
+
     def chunk_metrics(v):
+        if support and not np.all(v[:, support] > 0):   # a zero hanger or primary stiffness
+            if v.shape[0] > 1:
+                raise ParameterError("a design without static support")   # then one by one
+            check_support(sc.params.replace(**{symbols[i]: float(v[0, i]) for i in support}),
+                          sc.motor)
         nodes, weights, spectra, lines, _, (w_poly, poly) = solve_batch(sc, v, symbols, lin, outputs, quadrature)
         names = [name for name in spectra if want(key_of(name))]
         out = {}

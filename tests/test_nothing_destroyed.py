@@ -1,0 +1,199 @@
+"""Issue 39: no output replaces an input or a device, no input blocks, every zero is refused by
+name, failed writes say so, the sweep store is tamper-evident, compare's table stays aligned.
+All cheap: the command line in-process, the spectral engine, no time-domain runs."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+from mbs import ParameterError, Parameters, Scenario
+from mbs.cli import main
+
+
+def cli(capsys, *args):
+    """(exit status, stdout, stderr) of ``mbs ARGS`` run in this process."""
+    code = main([str(a) for a in args])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.fixture
+def profile(tmp_path, capsys):
+    path = tmp_path / "irr.csv"
+    assert cli(capsys, "irregularity", "--output", path, "--length", "300")[0] == 0
+    return path
+
+
+@pytest.fixture
+def param_file(tmp_path, capsys):
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps({"params": {"Km1": 2e6}}))
+    return path
+
+
+# --- 1. outputs never replace inputs -----------------------------------------------------------
+def _names_of(path, tmp_path, how):
+    """Another name of ``path``: itself, a symlink, a hard link, or through sub/../."""
+    if how == "same":
+        return path
+    if how == "symlink":
+        link = tmp_path / ("link" + path.suffix)
+        link.symlink_to(path)
+        return link
+    if how == "hardlink":
+        link = tmp_path / ("hard" + path.suffix)
+        os.link(path, link)
+        return link
+    (tmp_path / "sub").mkdir(exist_ok=True)
+    return tmp_path / "sub" / ".." / path.name
+
+
+@pytest.mark.parametrize("how", ["same", "symlink", "hardlink", "dotdot"])
+@pytest.mark.parametrize("option", ["--output", "--json"])
+def test_simulate_output_that_is_the_profile_is_refused(tmp_path, capsys, profile, how, option):
+    before = profile.read_bytes()
+    code, out, err = cli(capsys, "simulate", "--engine", "spectral", "--profile", profile,
+                         option, _names_of(profile, tmp_path, how))
+    assert code == 2 and "is the input --profile" in err and "Traceback" not in err, err
+    assert profile.read_bytes() == before and out == ""
+
+
+@pytest.mark.parametrize("command", [("simulate", "--engine", "spectral"), ("modes",)])
+def test_json_over_the_params_file_is_refused(capsys, param_file, command):
+    before = param_file.read_bytes()
+    code, out, err = cli(capsys, *command, "--params", param_file, "--json", param_file)
+    assert code == 2 and "is the input --params" in err, err
+    assert param_file.read_bytes() == before
+
+
+def test_params_export_over_its_input_is_refused(tmp_path, capsys):
+    src = tmp_path / "p.toml"
+    assert cli(capsys, "params", "--export", src)[0] == 0
+    before = src.read_bytes()
+    code, _, err = cli(capsys, "params", "--params", src, "--export", src)
+    assert code == 2 and "is the input --params" in err and src.read_bytes() == before
+
+
+def test_compare_json_over_the_record_is_refused(tmp_path, capsys):
+    rec = tmp_path / "rec.csv"
+    t = np.arange(0, 2, 1e-3)
+    np.savetxt(rec, np.column_stack([t, np.sin(50 * t)]), delimiter=",", header="t,acc",
+               comments="")
+    run = tmp_path / "run.npz"
+    np.savez(run, t=t, motor1_z_acc=np.sin(50 * t))
+    before = rec.read_bytes()
+    for target, name in ((rec, "MEASURED"), (run, "RUN")):
+        code, _, err = cli(capsys, "compare", rec, run, "--json", target)
+        assert code == 2 and f"is the input {name}" in err, err
+    assert rec.read_bytes() == before
+
+
+def test_animate_output_over_its_run_is_refused(tmp_path, capsys):
+    run = tmp_path / "run.gif"          # a name the --out check accepts
+    run.write_bytes(b"not a run")
+    code, _, err = cli(capsys, "animate", run, "--out", run)
+    assert code == 2 and "is the input NPZ" in err and run.read_bytes() == b"not a run"
+
+
+# --- 1. devices and FIFOs ----------------------------------------------------------------------
+def test_json_to_dev_null_discards_and_keeps_the_device(capsys):
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", "--quiet", "--json", os.devnull)
+    import stat
+    assert code == 0 and stat.S_ISCHR(os.stat(os.devnull).st_mode), err
+
+
+def test_atomic_writer_writes_through_a_fifo_and_never_replaces_it(tmp_path):
+    from mbs.util.fileio import atomic_path, atomic_write
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)    # a reader (the content fits the pipe)
+    try:
+        with atomic_write(fifo, "w") as f:
+            f.write("hello")
+        assert os.read(reader, 100) == b"hello" and fifo.is_fifo()
+    finally:
+        os.close(reader)
+    # nobody reads: refused at once (not blocked on), the FIFO left as it is
+    with pytest.raises(OSError, match="nobody reads"):
+        with atomic_path(fifo) as tmp:
+            tmp.write_text("x")
+    assert fifo.is_fifo()
+
+
+def test_atomic_writer_refuses_a_socket(tmp_path):
+    import socket
+    from mbs.util.fileio import atomic_write
+    path = tmp_path / "s"
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(path))
+    try:
+        with pytest.raises(OSError, match="socket"):
+            with atomic_write(path) as f:
+                f.write(b"x")
+        import stat
+        assert stat.S_ISSOCK(os.stat(path).st_mode)
+    finally:
+        sock.close()
+
+
+@pytest.mark.parametrize("option", ["--params", "--profile"])
+def test_fifo_inputs_are_refused_not_waited_on(tmp_path, capsys, option):
+    fifo = tmp_path / "in.csv"
+    os.mkfifo(fifo)
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", option, fifo)
+    assert code == 2 and "FIFO" in err and option in err, err
+
+
+def test_python_api_refuses_a_fifo_profile(tmp_path):
+    fifo = tmp_path / "in.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(ParameterError, match="FIFO"):
+        Scenario(profile=str(fifo))
+
+
+# --- 2. every zero refused by name ------------------------------------------------------------
+@pytest.mark.parametrize("sets,name", [(("Km1=0",), "Km1"), (("Km2=0",), "Km2"),
+                                       (("Kpz=0",), "Kpz")])
+@pytest.mark.parametrize("engine", ["spectral", "newmark"])
+def test_a_single_zero_hanger_or_primary_stiffness_is_refused(capsys, sets, name, engine):
+    args = [a for s in sets for a in ("--set", s)]
+    code, out, err = cli(capsys, "simulate", "--engine", engine, "--duration", "0.05", *args)
+    assert code == 2 and name in err and "unsupported" in err, err
+
+
+def test_envs_evaluate_refuses_a_zero_hanger():
+    from envs import evaluate
+    with pytest.raises(ParameterError, match="zero: Km1"):
+        evaluate({"Km1": 0.0, "Km2": 1e6, "Cm1": 200.0, "Cm2": 200.0})
+
+
+def test_evaluate_batch_lists_a_single_zero_hanger_as_an_error():
+    from mbs.engines import spectral
+    out = spectral.evaluate_batch(Scenario(), [{"Km1": 0.0}, {"Km2": 0.0}, {"Km1": 2e6}])
+    m = out["motor1_z_acc_rms"]
+    assert np.isnan(m[:2]).all() and np.isfinite(m[2])
+    assert [i for i, _ in out.errors] == [0, 1] and "zero: Km2" in out.errors[1][1]
+
+
+def test_separate_rotor_with_zero_bearing_stiffness_is_refused_cleanly(capsys):
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", "--motor-rotor", "separate",
+                       "--set", "Kbr=0")
+    assert code == 2 and "Kbr = 0" in err and "Traceback" not in err, err
+
+
+# --- 2. tracebacks -----------------------------------------------------------------------------
+def test_spectral_engine_on_an_all_zero_profile_is_the_smooth_track(tmp_path):
+    from mbs import simulate
+    x = np.arange(0.0, 1000.0, 0.25)
+    path = tmp_path / "flat.csv"
+    np.savetxt(path, np.column_stack([x, 0 * x]), delimiter=",", header="x,z", comments="")
+    flat = simulate(Scenario(profile=str(path)), engine="spectral").metrics()
+    smooth = simulate(Scenario(irregularity="none"), engine="spectral").metrics()
+    assert flat["motor1_z_acc_rms"] == pytest.approx(smooth["motor1_z_acc_rms"], rel=1e-9)
+    assert flat["wheel1_force_std"] == pytest.approx(smooth["wheel1_force_std"], rel=1e-9)
+
+
+def test_irregularity_checks_its_memory_before_sampling(tmp_path, capsys):
+    code, _, err = cli(capsys, "irregularity", "--dx", "1e-9", "--output", tmp_path / "x.csv")
+    assert code == 2 and "--dx" in err and "GB" in err and not (tmp_path / "x.csv").exists(), err
