@@ -569,6 +569,61 @@ def _check_run_outputs(args) -> list[str]:
     return [o.cli for o in declared if getattr(args, _dest(o.cli)) is not None]
 
 
+def _written_files(option: str, path: str, kind: str, since: float) -> tuple[list, str | None]:
+    """(files an engine's output option wrote in this run, what is wrong with them or None).
+    A file output must be a non-empty text file written since ``since``, ending with a whole
+    line; a folder output must hold such files, and as text tables (one row a sample, every sensor
+    sampled alike) all of one number of rows: a full disk leaves empty or short files behind."""
+    import os
+    from pathlib import Path
+    if kind == "file":
+        files = [Path(path)] if os.path.isfile(path) else []
+    else:
+        files = sorted(f for f in Path(path).iterdir() if f.is_file()) if os.path.isdir(path) else []
+    files = [f for f in files if f.stat().st_mtime >= since - 1.0]
+    if not files:
+        return files, "nothing was written"
+    empty = [f.name for f in files if f.stat().st_size == 0]
+    if empty:
+        return files, (f"{len(empty)} of {len(files)} files are empty ({', '.join(empty[:4])}"
+                       f"{', ...' if len(empty) > 4 else ''}); the disk may be full")
+    torn = []
+    for f in files:
+        with open(f, "rb") as fh:
+            fh.seek(-1, 2)
+            if fh.read(1) != b"\n":
+                torn.append(f.name)
+    if torn:
+        return files, (f"{len(torn)} of {len(files)} files end mid-line ({', '.join(torn[:4])}"
+                       f"{', ...' if len(torn) > 4 else ''}); the disk may be full")
+    if kind == "folder":
+        rows = {}
+        for f in files:
+            with open(f, "rb") as fh:
+                rows[f.name] = sum(chunk.count(b"\n") for chunk in iter(lambda: fh.read(1 << 20), b""))
+        most = max(rows.values())
+        short = [n for n, r in rows.items() if r < most]
+        if short:
+            return files, (f"{len(short)} of {len(files)} files are shorter than the others "
+                           f"({', '.join(short[:4])}{', ...' if len(short) > 4 else ''}: fewer "
+                           f"than {most} lines); the disk may be full")
+    return files, None
+
+
+def _verify_engine_outputs(args, written: list[str], since: float) -> set:
+    """The engines' output options given whose files are missing, empty or short (reported as
+    errors, not as written: an engine's own writer, Exudyn's, does not fail on a full disk)."""
+    kinds = {o.cli: o.output for o in _engine_options() if o.output}
+    failed = set()
+    for option in written:
+        path = getattr(args, _dest(option))
+        _, why = _written_files(option, path, kinds[option], since)
+        if why:
+            print(f"error: could not write {option} {path}: {why}", file=sys.stderr)
+            failed.add(option)
+    return failed
+
+
 def _simulate(args) -> int:
     written = _check_run_outputs(args)
     _refuse_for_engine(args)
@@ -579,16 +634,20 @@ def _simulate(args) -> int:
     _print_param_notes(loaded)
     sc = _scenario(args, loaded.params)
     options = _run_options(args)
+    import time
+    started = time.time()
     res = simulate(sc, engine=args.engine, progress=False if args.quiet else None, **options)
+    failed = _verify_engine_outputs(args, written, started)
     for option in written:
-        print(f"wrote {getattr(args, _dest(option))}", file=sys.stderr)
+        if option not in failed:
+            print(f"wrote {getattr(args, _dest(option))}", file=sys.stderr)
     res.inputs["parameter_sources"] = loaded.record()
     print(res.summary())
     for w in res.warnings:              # also in the JSON ("warnings", "outside_validity")
         print(f"warning: {w}", file=sys.stderr)
     writers = [(path, write) for path, write in ((args.json, res.to_json), (args.output, getattr(res, "save", None)),
                                                  (args.plot, res.plot)) if path]
-    return _write_all(writers)
+    return max(_write_all(writers), 1 if failed else 0)
 
 
 def _modes(args) -> int:

@@ -197,3 +197,42 @@ def test_spectral_engine_on_an_all_zero_profile_is_the_smooth_track(tmp_path):
 def test_irregularity_checks_its_memory_before_sampling(tmp_path, capsys):
     code, _, err = cli(capsys, "irregularity", "--dx", "1e-9", "--output", tmp_path / "x.csv")
     assert code == 2 and "--dx" in err and "GB" in err and not (tmp_path / "x.csv").exists(), err
+
+
+# --- 4. writes that can fail say so ------------------------------------------------------------
+def _fake_exudyn(tmp_path, monkeypatch, damage):
+    """cli.simulate replaced by a spectral run that writes the exudyn engine's output files as
+    a full disk leaves them (``damage``: "empty", "short", "torn" or None)."""
+    import mbs.cli as cli_module
+    real = cli_module.simulate
+
+    def fake(sc, engine, progress=None, sensors_dir=None, solution_file=None, **kw):
+        rows = "".join(f"{k * 1e-3},{k}\n" for k in range(50))
+        os.makedirs(sensors_dir, exist_ok=True)
+        for i in range(6):
+            text = rows
+            if damage == "empty" and i % 2:
+                text = ""
+            elif damage == "short" and i == 3:
+                text = rows[:len(rows) // 2].rsplit("\n", 1)[0] + "\n"
+            elif damage == "torn" and i == 3:
+                text = rows[:-3]
+            (tmp_path / "sens" / f"sensor_{i}.txt").write_text(text)
+        (tmp_path / "sol.txt").write_text("" if damage == "empty" else rows)
+        return real(sc, engine="spectral")
+    monkeypatch.setattr(cli_module, "simulate", fake)
+
+
+@pytest.mark.parametrize("damage", ["empty", "short", "torn", None])
+def test_exudyn_outputs_on_a_full_disk_are_errors_not_wrote(tmp_path, capsys, monkeypatch, damage):
+    _fake_exudyn(tmp_path, monkeypatch, damage)
+    code, _, err = cli(capsys, "simulate", "--engine", "exudyn", "--duration", "0.05", "--track",
+                       "rigid", "--quiet", "--exudyn-sensors", tmp_path / "sens",
+                       "--exudyn-solution", tmp_path / "sol.txt")
+    if damage is None:
+        assert code == 0 and "wrote" in err and "error" not in err, err
+        return
+    assert code == 1 and f"wrote {tmp_path / 'sens'}" not in err, err
+    assert "could not write --exudyn-sensors" in err and "disk may be full" in err
+    if damage == "empty":
+        assert "could not write --exudyn-solution" in err and "3 of 6 files are empty" in err
