@@ -174,6 +174,10 @@ def _parser() -> argparse.ArgumentParser:
     an.add_argument("--start", type=float, default=0.0, metavar="S", help="first simulated time")
     an.add_argument("--length", type=float, default=1.0, metavar="S",
                     help="simulated seconds animated (from --start)")
+    from .analysis.animate import MAX_FRAMES
+    an.add_argument("--max-frames", type=int, default=MAX_FRAMES, metavar="N",
+                    help="refuse more frames than this (length x slowdown x fps; each takes "
+                         "tens of ms to draw, the count and time are stated first)")
 
     md = sub.add_parser("modes", help="eigen analysis of the vehicle on the rigid track "
                                       "(--track: also standing on a track)",
@@ -764,7 +768,8 @@ def _animate(args) -> int:
     _check_outputs(("--out", args.out, (".gif", ".mp4")), inputs=(("NPZ", args.npz),))
     from .analysis.animate import animate
     factor = animate(args.npz, args.out, exaggeration=args.exaggeration, fps=args.fps,
-                     slowdown=args.slowdown, start=args.start, length=args.length)
+                     slowdown=args.slowdown, start=args.start, length=args.length,
+                     max_frames=args.max_frames)
     print(f"wrote {args.out} (displacements x {factor:g})", file=sys.stderr)
     return 0
 

@@ -236,3 +236,67 @@ def test_exudyn_outputs_on_a_full_disk_are_errors_not_wrote(tmp_path, capsys, mo
     assert "could not write --exudyn-sensors" in err and "disk may be full" in err
     if damage == "empty":
         assert "could not write --exudyn-solution" in err and "3 of 6 files are empty" in err
+
+
+# --- 6. compare and animate --------------------------------------------------------------------
+def _run_and_record(tmp_path, scale, header, time_factor=1.0):
+    t = np.arange(0.0, 4.0, 1e-3)
+    y = np.sin(2 * np.pi * 30 * t) + 0.3 * np.sin(2 * np.pi * 150 * t)
+    run = tmp_path / "run.npz"
+    np.savez(run, t=t, motor1_z_acc=y)
+    rec = tmp_path / "rec.csv"
+    np.savetxt(rec, np.column_stack([t / time_factor, scale * y]), delimiter=",", header=header,
+               comments="")
+    return rec, run
+
+
+@pytest.mark.parametrize("header,scale,time_factor,unit", [
+    ("t,acc [mm/s2]", 1e3, 1.0, "mm/s²"), ("t_ms,acc_mm/s^2", 1e3, 1e-3, "mm/s^2"),
+    ("t,a [g]", 1 / 9.81, 1.0, "g")])
+def test_compare_converts_the_units_the_catalogue_knows(tmp_path, capsys, header, scale,
+                                                        time_factor, unit):
+    rec, run = _run_and_record(tmp_path, scale, header, time_factor)
+    code, out, err = cli(capsys, "compare", rec, run, "--json", tmp_path / "c.json")
+    assert code == 0, err
+    c = json.loads((tmp_path / "c.json").read_text())
+    assert f"converted from {unit}" in c["note"] and f"converted from {unit}" in out
+    assert (time_factor == 1.0) == ("converted to s" not in c["note"])
+    for band in c["bands"]:
+        assert band["rms_ratio"] == pytest.approx(1.0, rel=1e-6)
+
+
+def test_compare_refuses_a_unit_of_another_quantity(tmp_path, capsys):
+    rec, run = _run_and_record(tmp_path, 1.0, "t,acc [mm]")
+    code, _, err = cli(capsys, "compare", rec, run)
+    assert code == 2 and "'acc [mm]' is in mm" in err, err
+
+
+@pytest.mark.parametrize("scale", [2000.0, 1e150, 1e-150])
+def test_compare_table_columns_never_run_together(tmp_path, capsys, scale):
+    rec, run = _run_and_record(tmp_path, scale, "t,acc")
+    code, out, err = cli(capsys, "compare", rec, run)
+    assert code == 0, err
+    lines = out.splitlines()
+    head = next(i for i, line in enumerate(lines) if line.startswith("band [Hz]"))
+    rows = lines[head + 1:head + 1 + 4]
+    rows = [r for r in rows if r[:1].isdigit()]
+    assert rows
+    for row in rows:
+        cells = row.split()
+        assert len(cells) == 7, row                       # band and six numbers, apart
+        assert float(cells[3]) == pytest.approx(scale, rel=1e-3)
+        assert max(len(c) for c in cells[1:]) <= 11
+        assert len(row) == len(rows[0])                   # fixed width
+
+
+def test_animate_states_its_frames_and_refuses_beyond_the_limit(tmp_path, capsys):
+    run, gif = tmp_path / "run.npz", tmp_path / "a.gif"
+    assert cli(capsys, "simulate", "--engine", "newmark", "--duration", "0.1", "--track", "rigid",
+               "--quiet", "--output", run)[0] == 0
+    code, _, err = cli(capsys, "animate", run, "--out", gif, "--length", "0.1",
+                       "--slowdown", "1000", "--fps", "60")
+    assert code == 2 and "6000 frames" in err and "--max-frames 2000" in err, err
+    assert not gif.exists()
+    code, _, err = cli(capsys, "animate", run, "--out", gif, "--length", "0.02", "--fps", "100",
+                       "--slowdown", "2")
+    assert code == 0 and "animating 4 frames" in err and "s to draw" in err, err

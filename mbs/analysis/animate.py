@@ -48,9 +48,14 @@ def load(path):
     return t, sig, params
 
 
+MAX_FRAMES = 2000          # frames animate draws unless asked for more (100 s of video at 20 fps)
+
+
 def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown: float = 10.0,
-            start: float = 0.0, length: float = 1.0) -> float:
-    """Write the animation (.gif with Pillow, .mp4 with ffmpeg). Returns the factor used."""
+            start: float = 0.0, length: float = 1.0, max_frames: int = MAX_FRAMES) -> float:
+    """Write the animation (.gif with Pillow, .mp4 with ffmpeg). Returns the factor used. The
+    frame count (length x slowdown x fps) is stated first on stderr with the time it will take
+    (one frame drawn and timed); more than ``max_frames`` is refused before any drawing."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -66,6 +71,11 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
               f"run ({t[-1]:g} s): animating the {t[-1] - start:g} s there are", file=sys.stderr)
         length = t[-1] - start
     n_frames = max(2, int(round(length * slowdown * fps)))
+    if n_frames > max_frames:
+        raise ParameterError(
+            f"--length {length:g} s x --slowdown {slowdown:g} x --fps {fps} is {n_frames} frames "
+            f"({n_frames / fps:.0f} s of video), more than --max-frames {max_frames}: shorten "
+            "--length, lower --slowdown or --fps, or raise --max-frames")
     times = np.linspace(start, start + length, n_frames)
     idx = np.searchsorted(t, times).clip(0, t.size - 1)
 
@@ -92,6 +102,14 @@ def animate(npz, out, exaggeration: float | None = None, fps: int = 20, slowdown
                          f"t = {t[k]:6.3f} s   displacements x {F:g}   "
                          f"(playback {slowdown:g} x slower than real time)")
     fig = view.fig
+    import time
+    begin = time.perf_counter()
+    draw(0)
+    fig.canvas.draw()
+    per_frame = time.perf_counter() - begin
+    print(f"animating {n_frames} frames ({n_frames / fps:.1f} s of video at {fps} frames/s), "
+          f"about {per_frame * n_frames:.0f} s to draw ({per_frame * 1e3:.0f} ms a frame)",
+          file=sys.stderr)
 
     anim = animation.FuncAnimation(fig, draw, frames=n_frames, blit=False)
     out = str(out)

@@ -4,8 +4,10 @@ PSD ratios, an overlay plot. ``python -m mbs compare MEASURED.csv RUN.npz --sign
 Measured record: CSV (comma, semicolon, tab or blank separated, ``#`` comments skipped), an
 optional header, columns time (s) and value; a file with more columns (e.g. a run's own CSV
 output, header ``t_s,<signal names>``) gives the column named like ``--signal``. Values are in
-the signal's SI unit (m/s^2 for accelerations); a header labelling the value column in g
-(``acc_g``, ``a [g]``) is converted with g = 9.81 m/s^2 and the output says so.
+the signal's SI unit (m/s^2 for accelerations); a header labelling the value column in
+another unit of the output catalogue (``acc_g``, ``a [g]`` with g = 9.81 m/s^2, ``acc [mm/s2]``,
+``v (mm/s)``, ``F [kN]``) is converted, and a time column in ms or us too; the output says so.
+A unit of another quantity (``acc [mm]``) is refused.
 
 Run: the ``--output`` of ``mbs simulate`` (.npz arrays by signal name with ``t``, or .csv with
 ``t_s``). ``discard`` leading seconds of the run are left out (its start-up transient).
@@ -31,9 +33,9 @@ import numpy as np
 
 from ..util.errors import ParameterError
 from .results import signal_unit
+from .outputs import display
 from .runfile import read_run
 
-G = 9.81
 DEFAULT_BANDS = ((1.0, 10.0), (10.0, 100.0), (100.0, 400.0))
 NYQUIST_USE = 0.8
 SEGMENT_S = 2.0
@@ -80,7 +82,29 @@ def _read_csv(path: Path, signal: str):
         col = header.index(signal)
     if header is not None and len(header) == data.shape[1]:
         label = header[col]
-    return data[:, 0], data[:, col], label
+    return data[:, 0], data[:, col], label, (time_label, scale)
+
+
+def _value_unit(label: str, si_unit: str, name: str):
+    """(unit, factor to si_unit) a value column's label names (``acc [mm/s2]``, ``a_g``,
+    ``v (mm/s)``; the units of the output catalogue, mbs.analysis.outputs.UNITS), or None. A
+    label naming a unit of another quantity (``acc [mm]`` for an acceleration) is refused."""
+    from . import outputs
+
+    def named(unit):
+        return re.search(r"(^|[\s_\[\(])" + re.escape(unit.lower()) + r"([\s_\]\)]|$)", label.lower())
+    own = sorted((u for u in outputs.UNITS.get(si_unit, {}) if u), key=len, reverse=True)
+    for unit in own:
+        if named(unit):
+            return unit, outputs.UNITS[si_unit][unit]
+    for other, units in outputs.UNITS.items():
+        for unit in sorted((u for u in units if u and u != "-"), key=len, reverse=True):
+            if other != si_unit and len(unit) > 1 and named(unit):
+                raise ParameterError(
+                    f"compare: {name}: the column {label!r} is in {unit} ({other}), the signal "
+                    f"in {outputs.display(si_unit)}; give the record of that signal, in one of "
+                    f"{', '.join(outputs.display(u) for u in own)}")
+    return None
 
 
 # what a time column's label may say, and the factor to seconds
@@ -115,10 +139,18 @@ def read_record(path, signal: str):
         t, data, _ = read_run(p, "compare", [signal], MIN_ROWS)
         y = data[signal]
     else:
-        t, y, label = _read_csv(p, signal)
-        if label and re.search(r"(^|[_\[\( ])g([_\]\) ]|$)", label.lower()):
-            y = y * G
-            note = f"column {label!r} converted from g (9.81 m/s^2)"
+        t, y, label, (time_label, scale) = _read_csv(p, signal)
+        notes = []
+        if scale != 1.0:
+            notes.append(f"times of column {time_label!r} converted to s (x {scale:g})")
+        from .outputs import unit_of
+        si = unit_of(signal)            # None: an unknown signal, refused by the caller
+        found = _value_unit(label, si, str(p)) if label and si else None
+        if found and found[1] != 1.0:
+            y = y * found[1]
+            notes.append(f"column {label!r} converted from {display(found[0])} to "
+                         f"{display(si)} (x {found[1]:g})")
+        note = "; ".join(notes)
     if not (np.isfinite(t).all() and np.isfinite(y).all()):
         raise ParameterError(f"compare: {p} holds NaN or infinite values")
     dt = np.diff(t)
@@ -209,6 +241,17 @@ def compare(measured, run, signal: str, bands=None, discard: float = 0.0) -> dic
             "_records": (ym, yr)}
 
 
+def cell(x: float, width: int, digits: int = 4) -> str:
+    """``x`` right-aligned in ``width`` characters with at least one blank before it: ``digits``
+    significant digits, in scientific notation with fewer digits where that is what fits
+    (1e200, a ratio of 26711), so that no two columns ever run together."""
+    for d in range(digits, 0, -1):
+        for text in (f"{x:.{d}g}", f"{x:.{d - 1}e}"):
+            if len(text) < width:
+                return text.rjust(width)
+    return "#".rjust(width)           # not reached for width >= 8
+
+
 def summary(c: dict) -> str:
     lines = [f"compare {c['signal']}: measured {Path(c['measured']).name} ({c['duration_s']['measured']:.2f} s "
              f"at {c['fs_hz']['measured']:g} Hz) against run {Path(c['run']).name} "
@@ -216,12 +259,13 @@ def summary(c: dict) -> str:
     if c["note"]:
         lines.append(f"  ({c['note']})")
     u = c["unit"]
-    lines.append(f"{'band [Hz]':<16}{'RMS meas':>12}{'RMS run':>12}{'ratio':>8}{'max meas':>12}"
-                 f"{'max run':>12}{'ratio':>8}   [{u}]")
+    lines.append(f"{'band [Hz]':<16}{'RMS meas':>12}{'RMS run':>12}{'ratio':>10}{'max meas':>12}"
+                 f"{'max run':>12}{'ratio':>10}   [{display(u)}]")
     for r in c["bands"]:
         lo, hi = r["band_hz"]
-        lines.append(f"{f'{lo:.3g}-{hi:.4g}':<16}{r['measured_rms']:12.4g}{r['run_rms']:12.4g}"
-                     f"{r['rms_ratio']:8.3f}{r['measured_max']:12.4g}{r['run_max']:12.4g}{r['max_ratio']:8.3f}")
+        lines.append(f"{f'{lo:.3g}-{hi:.4g}':<16}" + "".join(
+            cell(r[k], w) for k, w in (("measured_rms", 12), ("run_rms", 12), ("rms_ratio", 10),
+                                       ("measured_max", 12), ("run_max", 12), ("max_ratio", 10))))
     lines.append("octave band PSD ratio (measured / run): " + ", ".join(
         f"{o['centre_hz']:g} Hz {o['psd_ratio']:.3f}" for o in c["octaves"]))
     lines.append("bands: ideal zero-phase band-pass (FFT); PSD: Welch, Hann, 2 s segments, 50 % overlap")

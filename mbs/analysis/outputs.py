@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from . import rotor_health
-from ..physics.parameters import Parameters
+from ..physics.parameters import GRAVITY, Parameters
 from ..physics.vehicle import (COORDS, body_of, carbody_point_weights,
                                floor_points, frame_point_weights, hanger_frame_points)
 from ..util.errors import ParameterError
@@ -43,7 +43,8 @@ SPECTRAL_ONLY = frozenset({SPECTRAL})
 UNITS = {
     "m": {"m": 1.0, "mm": 1e-3},
     "m/s": {"m/s": 1.0, "mm/s": 1e-3},
-    "m/s2": {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0},
+    "m/s2": {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "mm/s2": 1e-3, "mm/s^2": 1e-3,
+             "mm/s²": 1e-3, "g": GRAVITY},
     "rad": {"rad": 1.0, "mrad": 1e-3},
     "rad/s": {"rad/s": 1.0},
     "rad/s2": {"rad/s2": 1.0, "rad/s^2": 1.0, "rad/s²": 1.0},
