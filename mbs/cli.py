@@ -267,6 +267,17 @@ def _add_set(p):
     p.add_argument("--set", action="append", default=[], metavar="SYMBOL=VALUE",
                    help="override a parameter by its symbol (repeatable); `mbs params` lists "
                         "the symbols with units and meanings")
+    from .physics.mounts import MOUNT_ONLY, MOUNTS
+    p.add_argument("--mount", choices=MOUNTS, default=None,
+                   help="motor mount technology (mbs.physics.mounts): viscous (default, the "
+                        "paper's Km, Cm), elastomer (Km1, Km2 with loss factors eta1, eta2: Cm "
+                        "= eta Km / omega_ref) or hydraulic (elastomer plus dampers Ch1, Ch2)")
+    p.add_argument("--mount-set", action="append", default=[], metavar="VAR=VALUE",
+                   help=f"a variable of the --mount ({', '.join(MOUNT_ONLY)}; default eta 0.1, "
+                        "Ch 0); repeatable")
+    p.add_argument("--mount-reference", default=None, metavar="pitch|bounce|HZ",
+                   help="omega_ref of the elastomer's equivalent damping: the motor's pitch "
+                        "(default) or bounce frequency on its mounts, or a frequency in Hz")
 
 
 def _loaded(args):
@@ -275,7 +286,50 @@ def _loaded(args):
     overrides = parse_assignments(args.set)
     if getattr(args, "eccentricity", None) is not None:
         overrides["e"] = args.eccentricity
-    return load(getattr(args, "preset", None), getattr(args, "params", ()), overrides, warn=False)
+    loaded = load(getattr(args, "preset", None), getattr(args, "params", ()), overrides, warn=False)
+    return _mounted(args, loaded, overrides)
+
+
+def _mounted(args, loaded, overrides: dict):
+    """``loaded`` with the hangers of --mount (mbs.physics.mounts.apply), its --mount-set values
+    and --mount-reference; those without an elastomer or hydraulic mount are refused (ignored),
+    and so is --set Cm1 / Cm2 with one (the loss factors give them)."""
+    from .physics import mounts
+    mount = getattr(args, "mount", None) or "viscous"
+    values = {k: _float("--mount-set", v) for k, v in parse_assignments(args.mount_set).items()}
+    reference = args.mount_reference
+    if mount == "viscous":
+        for option, given in (("--mount-set", values), ("--mount-reference", reference)):
+            if given:
+                raise ParameterError(f"{option}: applies to --mount elastomer or hydraulic only "
+                                     "(the viscous mount has Cm1, Cm2 as parameters: --set); "
+                                     "leave it out")
+        return loaded
+    damping = [k for k in ("Cm1", "Cm2") if k in overrides]
+    if damping:
+        raise ParameterError(f"--set {', '.join(damping)}: with --mount {mount} the damping "
+                             "follows from the loss factors (--mount-set eta1=...); leave it out")
+    if reference is not None:
+        try:
+            reference = float(reference)
+        except ValueError:
+            pass
+    params, record = mounts.apply(mount, loaded.params, values,
+                                  mounts.DEFAULT_REFERENCE if reference is None else reference)
+    loaded.params = params
+    loaded.notes.append(
+        f"--mount {mount}: Cm1 = {record['Cm1']:.4g}, Cm2 = {record['Cm2']:.4g} N s/m (eta1 "
+        f"{record['eta1']:g}, eta2 {record['eta2']:g} at omega_ref {record['reference_hz']:.3g} Hz, "
+        f"{record['reference']}" + (f"; dampers Ch1 {record['Ch1']:g}, Ch2 {record['Ch2']:g} N s/m"
+                                    if mount == "hydraulic" else "") + ")")
+    for k in ("Cm1", "Cm2"):
+        loaded.sources[k] = f"--mount {mount}"
+    if record["reference_clamped"]:
+        loaded.warnings.append(f"--mount {mount}: the mount's own frequency lies outside "
+                               f"{mounts.REFERENCE_RANGE_HZ} Hz; omega_ref taken at "
+                               f"{record['reference_hz']:g} Hz, the nearest end (outside the "
+                               "method's validity)")
+    return loaded
 
 
 def _params(args) -> Parameters:
@@ -536,8 +590,14 @@ def _engine_options(engine: str | None = None) -> list:
 
 
 def _refuse_for_engine(args) -> None:
-    """The selected engine's refusals (mbs.engines.protocol.Refusal) of options given."""
-    for refusal in engines.get(args.engine).refusals:
+    """The selected engine's refusals (mbs.engines.protocol.Refusal) of options given, and
+    --seed for a seed-free engine (its result is the ensemble of every realisation)."""
+    engine = engines.get(args.engine)
+    if engine.seed_free and getattr(args, "seed", None) is not None:
+        raise ParameterError(f"--seed: the {args.engine} engine's result does not depend on the "
+                             "realisation (it is the expected value over all of them); leave "
+                             "it out, or use a time-domain engine")
+    for refusal in engine.refusals:
         options = [o for name in refusal.inputs for o in _options_of(name)]
         if any(_given(getattr(args, _dest(o), None)) for o in options):
             names = ", ".join(options)

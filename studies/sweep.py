@@ -46,7 +46,14 @@ def scenario_of(case: dict):
 
     names = {f.name for f in dataclasses.fields(Scenario)} - {"params"}
     kw = {k: frozen(v) for k, v in case.items() if k in names}
-    return Scenario(params=Parameters().replace(**case.get("params", {})), **kw)
+    params = dict(case.get("params", {}))
+    if case.get("mount", "viscous") == "viscous":
+        return Scenario(params=Parameters().replace(**params), **kw)
+    from mbs.physics import mounts                 # a mount's own variables (eta1, ...) and
+    own = {k: params.pop(k) for k in list(params) if k in mounts.MOUNT_ONLY}   # its Cm1, Cm2
+    p, _ = mounts.apply(case["mount"], Parameters().replace(**params), own,
+                        case.get("mount_reference", mounts.DEFAULT_REFERENCE))
+    return Scenario(params=p, **kw)
 
 
 def normalise(v):
@@ -133,6 +140,13 @@ def prune_store(path, keep) -> int:
         lock.close()
 
 
+def record_checksum(rec: dict) -> str:
+    """The checksum of a record: SHA-256 (16 hex digits) of its canonical JSON without the
+    ``checksum`` key, so that a changed digit anywhere in it (a metric, the case) is seen."""
+    body = {k: v for k, v in rec.items() if k != "checksum"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def _is_record(rec) -> bool:
     return (isinstance(rec, dict) and isinstance(rec.get("key"), str)
             and isinstance(rec.get("case"), dict) and ("metrics" in rec or "error" in rec))
@@ -146,8 +160,10 @@ def load_store(path) -> dict:
     p = Path(path)
     if not p.exists():
         return out
+    from mbs.util.fileio import check_input
+    check_input(p, "--store")           # a FIFO would block the reader forever
     lines = p.read_bytes().splitlines()
-    bad, versions = [], set()
+    bad, versions, changed, unsigned = [], set(), [], 0
     for n, line in enumerate(lines, 1):
         if not line.strip():
             continue
@@ -160,8 +176,20 @@ def load_store(path) -> dict:
             if not torn:
                 bad.append(n)
             continue
+        if "checksum" not in rec:
+            unsigned += 1               # a record of an mbs before checksums: reused as it is
+        elif rec["checksum"] != record_checksum(rec):
+            changed.append(n)           # changed since written: computed again
+            continue
         versions.add(rec.get("mbs_version"))
         out[rec["key"]] = rec
+    if changed:
+        shown = ", ".join(map(str, changed[:10])) + (" ..." if len(changed) > 10 else "")
+        print(f"warning: {p}: {len(changed)} record{'s' * (len(changed) > 1)} (line {shown}) "
+              "changed since written (checksum mismatch); computed again", file=sys.stderr)
+    if unsigned:
+        print(f"warning: {p}: {unsigned} record{'s' * (unsigned > 1)} without a checksum (an "
+              "older mbs); reused unverified", file=sys.stderr)
     if bad:
         shown = ", ".join(map(str, bad[:10])) + (" ..." if len(bad) > 10 else "")
         print(f"warning: {p}: skipped {len(bad)} line{'s' * (len(bad) > 1)} that {'are' if len(bad) > 1 else 'is'} "
@@ -184,10 +212,13 @@ def _end_torn_line(store) -> None:
             _write(store, b"\n")
 
 
-def _append(store, rec) -> None:
+def _append(store, rec) -> dict:
     """One record as one line, written with a single write to the locked store and fsynced: a
     kill leaves at most a torn last line, which load_store skips."""
-    _write(store, (json.dumps(normalise(rec)) + "\n").encode())
+    rec = normalise(rec)
+    rec = {**{k: v for k, v in rec.items() if k != "checksum"}, "checksum": record_checksum(rec)}
+    _write(store, (json.dumps(rec) + "\n").encode())
+    return rec
 
 
 def _write(store, data: bytes) -> None:
@@ -199,6 +230,21 @@ def _write(store, data: bytes) -> None:
     except OSError as exc:                      # a full disk: one line; resume is exact
         raise StoreError(f"the store {store.name!r} cannot be written ({exc.strerror or exc}); "
                          "the finished cases are kept, run the sweep again to resume") from None
+
+
+def _check_same_file(path, store) -> None:
+    """StoreError if the name ``path`` no longer reaches the open, locked ``store`` (deleted,
+    renamed or replaced while the sweep runs): records written on would be in no file by that
+    name, and a second sweep on it would lock another file."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        st = None
+    own = os.fstat(store.fileno())
+    if st is None or (st.st_dev, st.st_ino) != (own.st_dev, own.st_ino):
+        raise StoreError(f"the store {str(path)!r} was {'deleted' if st is None else 'replaced'} "
+                         "while the sweep ran; stopped (the records since it went are lost with "
+                         "the old file); run the sweep again to compute them into the store")
 
 
 def _check_store(path) -> None:
@@ -280,7 +326,8 @@ def run_sweep(cases: list[dict], store, workers: int | None = None, dask: str | 
                    disable=not progress)
 
         def finished(rec):
-            _append(lock, rec)
+            _check_same_file(store, lock)
+            rec = _append(lock, rec)
             done[rec["key"]] = rec
             bar.update()
 
@@ -442,9 +489,11 @@ def grid(base: dict, axes) -> list[dict]:
     import math
 
     from mbs import ParameterError, Parameters
+    from mbs.physics.mounts import MOUNT_ONLY
     names = [n for n, _ in axes]
     for n in names:
-        if n not in SCENARIO_AXES and n not in Parameters.symbols():
+        if (n not in SCENARIO_AXES and n not in Parameters.symbols()
+                and not (base.get("mount", "viscous") != "viscous" and n in MOUNT_ONLY)):
             raise ParameterError(f"--param {n!r}: not a parameter symbol ({', '.join(Parameters.symbols())}) "
                                  f"nor a scenario field ({', '.join(SCENARIO_AXES)})")
     if len(set(names)) != len(names):
@@ -490,7 +539,8 @@ def _parser() -> argparse.ArgumentParser:
     from mbs.excitation.irregularity import IRREGULARITY_OPTIONS
     from mbs.engines import names as engine_names
     from mbs.physics.track import TRACK_OPTIONS
-    from mbs.physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS
+    from mbs.physics.mounts import MOUNT_ONLY, MOUNTS
+    from mbs.physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS, ROTOR_OPTIONS
 
     class Formatter(argparse.ArgumentDefaultsHelpFormatter):
         def _get_help_string(self, action):      # no "(default: None)" where there is none
@@ -537,6 +587,16 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--irregularity-scale", type=float, default=None, metavar="S",
                     help="multiplies the random profile, default 1")
     ap.add_argument("--motor", choices=MOTOR_OPTIONS, default=None, help="default: elastic")
+    ap.add_argument("--motor-rotor", choices=ROTOR_OPTIONS, default=None,
+                    help="default: lumped (the paper's); separate: the rotor on its bearings "
+                         "(needed to sweep Kbr, Mr, B0, ...)")
+    ap.add_argument("--mount", choices=MOUNTS, default=None,
+                    help="motor mount technology, as `mbs simulate --mount` (default viscous); "
+                         "with elastomer or hydraulic, --param may also be eta1, eta2, Ch1, Ch2")
+    ap.add_argument("--mount-set", action="append", default=[], metavar="VAR=VALUE",
+                    help=f"a variable of the --mount ({', '.join(MOUNT_ONLY)}); repeatable")
+    ap.add_argument("--mount-reference", default=None, metavar="pitch|bounce|HZ",
+                    help="omega_ref of the elastomer's equivalent damping (default pitch)")
     ap.add_argument("--tread", choices=TREADS, default=None, help="default: worn")
     ap.add_argument("--carbody", choices=CARBODY_OPTIONS, default=None, help="default: rigid")
     ap.add_argument("--carbody-modes", type=int, default=None, metavar="N",
@@ -547,7 +607,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="leading seconds left out of the statistics, default 0 as in `mbs "
                          "simulate` (the environment and the design search use min(0.5 s, "
                          "duration / 4))")
-    ap.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="local processes, at least 1 (default: all cores)")
     ap.add_argument("--dask", default=None, help="'local' or a scheduler address")
     return ap
 
@@ -567,8 +628,14 @@ def base_case(args) -> dict:
     elif args.profile_start is not None:
         raise ParameterError("--profile-start: places a measured profile (--profile), and none "
                              "is given; leave it out")
+    from mbs import engines
+    if args.seed is not None and engines.get(args.engine).seed_free:
+        raise ParameterError(f"--seed: the {args.engine} engine's result does not depend on the "
+                             "realisation (the expected value over all of them); leave it out")
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError(f"--workers must be at least 1, got {args.workers}")
     for name in ("dt", "track", "irregularity", "irregularity_scale", "motor", "tread", "carbody",
-                 "carbody_modes", "rotor_speed", "discard", "profile_start"):
+                 "carbody_modes", "rotor_speed", "discard", "profile_start", "motor_rotor"):
         if getattr(args, name) is not None:
             base[name] = getattr(args, name)
     if args.wavelengths is not None:
@@ -588,6 +655,30 @@ def base_case(args) -> dict:
                 {k: float(v) for k, v in parse_assignments(args.set).items()})
         except ValueError as exc:               # ParameterError, or a value that is no number
             raise ParameterError(f"--set: {exc}") from None
+    mount = args.mount or "viscous"
+    if mount == "viscous" and (args.mount_set or args.mount_reference is not None):
+        raise ParameterError("--mount-set, --mount-reference: apply to --mount elastomer or "
+                             "hydraulic only; leave them out")
+    if mount != "viscous":
+        damping = [k for k in ("Cm1", "Cm2") if k in parse_assignments(args.set)]
+        if damping:
+            raise ParameterError(f"--set {', '.join(damping)}: with --mount {mount} the damping "
+                                 "follows from the loss factors; leave it out")
+        params = base.setdefault("params", {})
+        for k in ("Cm1", "Cm2"):            # a preset's or file's damping: the mount's replaces it
+            params.pop(k, None)
+        try:
+            params.update({k: float(v) for k, v in parse_assignments(args.mount_set).items()})
+        except ValueError as exc:
+            raise ParameterError(f"--mount-set: {exc}") from None
+        reference = args.mount_reference
+        try:
+            reference = float(reference)
+        except (TypeError, ValueError):
+            pass
+        base["mount"] = mount
+        if reference is not None:
+            base["mount_reference"] = reference
     return base
 
 

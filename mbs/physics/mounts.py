@@ -157,6 +157,24 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE) -
     return {**rest, "Km1": Km1, "Km2": Km2, "Cm1": float(c1), "Cm2": float(c2)}, record
 
 
+MOUNT_ONLY = ("eta1", "eta2", "Ch1", "Ch2")   # the variables that are no parameter symbol
+
+
+def apply(mount: str, params, values: dict | None = None, reference=DEFAULT_REFERENCE):
+    """(Parameters, record): ``params`` with the hangers of ``mount`` over its Km1, Km2 and the
+    mount's own ``values`` (eta1, eta2, Ch1, Ch2; missing ones DEFAULT_ETA, DEFAULT_CH): Cm1,
+    Cm2 follow from them (to_parameters). "viscous" takes no values and changes nothing. For
+    the command line's --mount and the sweep's."""
+    values = dict(values or {})
+    stray = [k for k in values if k not in MOUNT_ONLY]
+    if stray:
+        raise ParameterError(f"mount values {stray}: the mount's own variables are "
+                             f"{', '.join(MOUNT_ONLY)} (Km1, Km2 are parameters: --set)")
+    design = {"Km1": params.Km1, "Km2": params.Km2, **values}
+    mapped, record = to_parameters(mount, design, params, reference)
+    return params.replace(**mapped), record
+
+
 def rubber_baseline(base) -> dict:
     """The rubber-damped Table 1 design in elastomer variables: base stiffness, eta = RUBBER_ETA."""
     return {"Km1": float(base.Km1), "Km2": float(base.Km2), "eta1": RUBBER_ETA, "eta2": RUBBER_ETA}

@@ -26,7 +26,7 @@ from .parameters import Parameters
 from .slab import DEFAULT_SLAB_BAYS, DEFAULT_SLAB_MODES_PER_BAY, SLAB_BASES, SlabWindow, slab_window
 from .track import TRACK_OPTIONS, TrackWindow, track_window
 from .vehicle import (MOTOR_OPTIONS, ROTOR_OPTIONS, VehicleModel, build_vehicle,
-                      carbody_bending_modes, check_rotor, check_support)
+                      carbody_bending_modes, check_rotor, check_rotor_ignored, check_support)
 
 ROTOR_SPEED_AT_200 = 392.0  # rad/s at 200 km/h (paper, Section 3); proportional to speed
 DEFAULT_SLEEPERS = 60       # ballasted track, chosen by the convergence study in docs/model.md
@@ -114,6 +114,7 @@ class Scenario:
         if self.n_sleepers is None:
             object.__setattr__(self, "n_sleepers", default_window(self.track, self.slab_base))
         check_support(self.params, self.motor)
+        check_rotor_ignored(self.params, self.motor_rotor)
         if self.motor_rotor == "separate":
             check_rotor(self.params)
         if self.profile is not None:

@@ -56,6 +56,8 @@ COORDS = ("zc", "bc", "zt1", "bt1", "zt2", "bt2", "zw1", "zw2", "zw3", "zw4",
 IDX = {name: i for i, name in enumerate(COORDS)}
 MOTOR_OPTIONS = ("elastic", "lumped", "isolated")
 ROTOR_OPTIONS = ("lumped", "separate")     # the paper's rotor in the wheelset, or its own body
+# the parameters only a separate rotor reads (g0 and e are read by the lumped rotor too)
+SEPARATE_ROTOR_SYMBOLS = ("Mr", "Jr", "Kbr", "Cbr", "Lbr", "Kcp", "Ccp", "Rr", "Lr", "B0")
 ROTOR_COORDS = tuple(f"{d}r{i}" for i in range(1, 5) for d in ("z", "b"))
 MU0 = 4e-7 * math.pi        # vacuum permeability, H/m
 CARBODY_OPTIONS = ("rigid", "flexible")
@@ -185,6 +187,20 @@ def check_rotor(p: Parameters) -> None:
             f"unbalanced magnetic pull in relative pitch k_ump Lr^2/12 = {kp:.4g} N m/rad is at "
             f"or above the bearing pitch stiffness 2 Kbr Lbr^2 = {kbp:.4g} N m/rad (margin "
             f"{kbp - kp:.4g} N m/rad): the rotor would tilt onto the stator; raise Kbr or Lbr")
+
+
+def check_rotor_ignored(p: Parameters, motor_rotor: str) -> None:
+    """Refuse parameters of the separate rotor (SEPARATE_ROTOR_SYMBOLS) changed from Table 1
+    with the lumped rotor, which would ignore them."""
+    if motor_rotor == "separate":
+        return
+    table1 = Parameters()
+    changed = [k for k in SEPARATE_ROTOR_SYMBOLS if getattr(p, k) != getattr(table1, k)]
+    if changed:
+        raise ParameterError(
+            f"{', '.join(f'{k}={getattr(p, k):g}' for k in changed)}: parameters of the separate "
+            "rotor, ignored by the lumped rotor (the paper's, part of Mw); give "
+            "motor_rotor='separate' (--motor-rotor separate) or leave them out")
 
 
 def check_support(p: Parameters, motor: str) -> None:
