@@ -300,3 +300,147 @@ def test_animate_states_its_frames_and_refuses_beyond_the_limit(tmp_path, capsys
     code, _, err = cli(capsys, "animate", run, "--out", gif, "--length", "0.02", "--fps", "100",
                        "--slowdown", "2")
     assert code == 0 and "animating 4 frames" in err and "s to draw" in err, err
+
+
+# --- 5. the sweep store: tamper-evident, bound to its file -------------------------------------
+SPECTRAL_CASE = {"speed_kmh": 250.0, "duration": 2.0, "engine": "spectral"}
+
+
+def test_a_changed_digit_in_a_stored_metric_is_detected_and_recomputed(tmp_path, capsys):
+    from studies.sweep import load_store, one_at_a_time, run_sweep
+    store = tmp_path / "s.jsonl"
+    cases = one_at_a_time(SPECTRAL_CASE, "Km1", [1e6, 2e6])
+    first = run_sweep(cases, store, workers=1, progress=False)
+    true = first[0]["metrics"]["motor1_z_acc_rms"]
+    lines = store.read_text().splitlines()
+    rec = json.loads(lines[0])
+    rec["metrics"]["motor1_z_acc_rms"] = true + 70.0         # valid JSON, one digit changed
+    store.write_text("\n".join([json.dumps(rec)] + lines[1:]) + "\n")
+    capsys.readouterr()
+    assert first[0]["key"] not in load_store(store)
+    again = run_sweep(cases, store, workers=1, progress=False)
+    assert "changed since written" in capsys.readouterr().err
+    assert again[0]["metrics"]["motor1_z_acc_rms"] == pytest.approx(true, rel=1e-12)
+    assert again[1] == first[1]                                # the intact record reused
+
+
+def test_records_without_a_checksum_are_reused_with_a_warning(tmp_path, capsys):
+    from studies.sweep import load_store, run_sweep
+    store = tmp_path / "old.jsonl"
+    run_sweep([SPECTRAL_CASE], store, workers=1, progress=False)
+    rec = json.loads(store.read_text())
+    del rec["checksum"]
+    store.write_text(json.dumps(rec) + "\n")
+    capsys.readouterr()
+    assert rec["key"] in load_store(store) and "without a checksum" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("how", ["deleted", "replaced"])
+def test_a_store_deleted_or_replaced_mid_sweep_stops_it(tmp_path, monkeypatch, how):
+    import studies.sweep as sweep
+    store = tmp_path / "s.jsonl"
+    real = sweep.run_case
+    calls = []
+
+    def run_case(case):
+        calls.append(case)
+        if len(calls) == 2:             # after the first record is stored
+            store.unlink()
+            if how == "replaced":
+                store.write_text("")
+        return real(case)
+    monkeypatch.setattr(sweep, "run_case", run_case)
+    cases = sweep.one_at_a_time(SPECTRAL_CASE, "Km1", [1e6, 2e6, 3e6])
+    with pytest.raises(sweep.StoreError, match=f"{store.name}.*was {how} while the sweep ran"):
+        sweep.run_sweep(cases, store, workers=1, progress=False)
+    assert len(calls) == 2              # stopped at once, the third case not run
+
+
+def test_fifo_store_is_refused(tmp_path, capsys):
+    from studies.sweep import main
+    fifo = tmp_path / "s.jsonl"
+    os.mkfifo(fifo)
+    assert main(["--param", "Km1", "--values", "1e6", "--engine", "spectral", "--store",
+                 str(fifo), "--workers", "1"]) == 2
+    assert "FIFO" in capsys.readouterr().err
+
+
+# --- 3. every ignored input refused ------------------------------------------------------------
+def test_seed_on_the_spectral_engine_is_refused(capsys, tmp_path):
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", "--seed", "3")
+    assert code == 2 and "--seed" in err and "leave it out" in err, err
+    from studies.sweep import main
+    assert main(["--param", "Km1", "--values", "1e6", "--engine", "spectral", "--seed", "2",
+                 "--store", str(tmp_path / "s.jsonl")]) == 2
+    assert "--seed" in capsys.readouterr().err and not (tmp_path / "s.jsonl").exists()
+
+
+@pytest.mark.parametrize("sets", [("Kbr=2e8",), ("B0=2.5",), ("Mr=250", "Jr=5")])
+def test_rotor_parameters_without_the_separate_rotor_are_refused(capsys, sets):
+    args = [a for s in sets for a in ("--set", s)]
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", *args)
+    assert code == 2 and "separate" in err and sets[0].split("=")[0] in err, err
+    assert cli(capsys, "simulate", "--engine", "spectral", "--motor-rotor", "separate",
+               "--set", "Kbr=2e8")[0] == 0
+
+
+@pytest.mark.parametrize("workers", ["0", "-3"])
+def test_sweep_workers_below_one_are_refused(tmp_path, capsys, workers):
+    from studies.sweep import main
+    assert main(["--param", "Km1", "--values", "1e6", "--engine", "spectral", "--workers",
+                 workers, "--store", str(tmp_path / "s.jsonl")]) == 2
+    assert "--workers must be at least 1" in capsys.readouterr().err
+
+
+def test_sweeping_a_rotor_parameter_needs_the_separate_rotor(tmp_path, capsys):
+    from studies.sweep import main
+    args = ["--param", "Kbr", "--values", "1e8", "2e8", "--engine", "spectral", "--workers", "1"]
+    assert main([*args, "--store", str(tmp_path / "a.jsonl")]) == 2
+    assert "separate" in capsys.readouterr().err
+    assert main([*args, "--motor-rotor", "separate", "--store", str(tmp_path / "b.jsonl")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    values = [float(line.split()[1]) for line in out[1:3]]
+    assert values[0] != values[1]       # the two cases differ: Kbr reached the model
+
+
+# --- 8. the command line has what the Python API has -------------------------------------------
+def test_mount_option_maps_loss_factors_as_the_hysteretic_mount(tmp_path, capsys):
+    """Cm = eta Km / omega_ref with omega_ref the motor's pitch frequency on its mounts,
+    sqrt((Km1 L1^2 + Km2 L2^2) / Jm): computed here from Table 1, not by mbs.physics.mounts."""
+    p = Parameters()
+    w = np.sqrt((p.Km1 * p.L1 ** 2 + p.Km2 * p.L2 ** 2) / p.Jm)
+    out = tmp_path / "r.json"
+    code, stdout, err = cli(capsys, "simulate", "--engine", "spectral", "--quiet", "--mount",
+                            "elastomer", "--mount-set", "eta1=0.2", "--json", out)
+    assert code == 0, err
+    used = json.loads(out.read_text())["inputs"]["params"]
+    assert used["Cm1"] == pytest.approx(0.2 * p.Km1 / w, rel=1e-9)
+    assert used["Cm2"] == pytest.approx(0.1 * p.Km2 / w, rel=1e-9)
+    assert "--mount elastomer" in stdout
+
+
+@pytest.mark.parametrize("args,fragment", [
+    (["--mount-set", "eta1=0.2"], "applies to --mount elastomer or hydraulic only"),
+    (["--mount-reference", "bounce"], "applies to --mount elastomer or hydraulic only"),
+    (["--mount", "elastomer", "--set", "Cm1=300"], "follows from the loss factors"),
+    (["--mount", "elastomer", "--mount-set", "Ch1=300"], "Ch1, Ch2"),
+    (["--mount", "elastomer", "--mount-set", "eta1=2"], "eta1")])
+def test_mount_options_refuse_what_they_would_ignore(capsys, args, fragment):
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", *args)
+    assert code == 2 and fragment in err, err
+
+
+def test_sweep_runs_an_elastomer_mount_over_its_loss_factor(tmp_path, capsys):
+    from studies.sweep import main, load_store
+    store = tmp_path / "m.jsonl"
+    assert main(["--param", "eta1", "--values", "0.1", "0.3", "--mount", "elastomer",
+                 "--engine", "spectral", "--duration", "2", "--workers", "1", "--store",
+                 str(store)]) == 0
+    recs = list(load_store(store).values())
+    assert [r["case"]["params"]["eta1"] for r in recs] == [0.1, 0.3]
+    code, _, err = cli(capsys, "simulate", "--engine", "spectral", "--quiet", "--mount",
+                       "elastomer", "--mount-set", "eta1=0.3", "--duration", "2", "--json",
+                       tmp_path / "one.json")
+    one = json.loads((tmp_path / "one.json").read_text())["metrics"]
+    assert recs[1]["metrics"]["motor1_pitch_acc_rms"] == pytest.approx(
+        one["motor1_pitch_acc_rms"], rel=1e-9)
