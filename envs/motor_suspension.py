@@ -362,6 +362,25 @@ def _env_conditions(scenario, params, preset, params_file, speeds, kwargs: dict)
     return conditions_of(scenario=scenario.replace(**changes) if changes else scenario, **kwargs)
 
 
+RESET_OPTIONS = ("speed_kmh", "irregularity", "irregularity_seed")
+
+
+def _reset_options(options) -> dict:
+    """reset()'s options: None or a dict of RESET_OPTIONS keys; anything else is refused (an
+    option the env would ignore)."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ParameterError(f"reset(options=...) must be a dict with keys among "
+                             f"{', '.join(RESET_OPTIONS)}, got {type(options).__name__}")
+    unknown = [k for k in options if k not in RESET_OPTIONS]
+    if unknown:
+        raise ParameterError(f"reset(options=...): unknown key{'s' * (len(unknown) > 1)} "
+                             f"{', '.join(map(repr, unknown))}; the env reads "
+                             f"{', '.join(RESET_OPTIONS)}")
+    return options
+
+
 def _reset_context(options: dict) -> dict:
     """The episode's context chosen at reset (``speed_kmh``, ``irregularity``; the Scenario
     checks their ranges)."""
@@ -404,6 +423,7 @@ class MotorSuspensionEnv(gym.Env):
         self.failure_penalty = float(failure_penalty)
         self.common_random_numbers = bool(common_random_numbers)
         self.speeds = _speed_grid(speed_range, speed_step, "speed_kmh" in condition_kwargs)
+        self._speed_range = None if self.speeds is None else tuple(float(v) for v in speed_range)
         self.conditions = _env_conditions(scenario, params, preset, params_file, self.speeds,
                                           condition_kwargs)
         for speed in (self.speeds if self.speeds is not None else ()):
@@ -458,16 +478,23 @@ class MotorSuspensionEnv(gym.Env):
     # --- Gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        options = options or {}
+        options = _reset_options(options)
+        # each episode starts from the env's own conditions: an option not given now is not
+        # carried over from an earlier reset
+        base = self.conditions
         if self.speeds is not None:
             speed = float(self.np_random.choice(self.speeds))
-            self._set_episode_conditions(self.conditions.with_template(speed_kmh=speed))
+            base = self.conditions.with_template(speed_kmh=speed)
         context = _reset_context(options)
         if context:
+            if self.speeds is not None and "speed_kmh" in context:
+                lo, hi = self._speed_range
+                if not lo <= context["speed_kmh"] <= hi:
+                    raise ParameterError(f"options['speed_kmh'] = {context['speed_kmh']:g} km/h "
+                                         f"lies outside the env's speed_range [{lo:g}, {hi:g}]")
             # the Scenario's own checks, one clear line each
-            self._set_episode_conditions(self._episode.with_template(**context))
-        elif self.speeds is None:
-            self._set_episode_conditions(self.conditions)
+            base = base.with_template(**context)
+        self._set_episode_conditions(base)
         if "irregularity_seed" in options:
             self._irregularity_seed = _seed_option(options["irregularity_seed"])
         elif not (self.common_random_numbers and self._irregularity_seed is not None):

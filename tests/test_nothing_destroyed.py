@@ -444,3 +444,34 @@ def test_sweep_runs_an_elastomer_mount_over_its_loss_factor(tmp_path, capsys):
     one = json.loads((tmp_path / "one.json").read_text())["metrics"]
     assert recs[1]["metrics"]["motor1_pitch_acc_rms"] == pytest.approx(
         one["motor1_pitch_acc_rms"], rel=1e-9)
+
+
+# --- 3. the env's reset refuses what it would ignore, and forgets the last episode -------------
+@pytest.fixture(scope="module")
+def env():
+    from envs.motor_suspension import MotorSuspensionEnv
+    return MotorSuspensionEnv(engine="spectral")
+
+
+@pytest.mark.parametrize("options,fragment", [({"speed": 200}, "unknown key 'speed'"),
+                                              ([("speed_kmh", 200)], "must be a dict")])
+def test_reset_refuses_unknown_or_malformed_options(env, options, fragment):
+    with pytest.raises(ParameterError, match=fragment):
+        env.reset(seed=0, options=options)
+
+
+def test_reset_option_not_given_falls_back_to_the_envs_own_conditions(env):
+    own = env.conditions.speed_kmh
+    env.reset(seed=0, options={"speed_kmh": 160.0})
+    assert env._episode.speed_kmh == 160.0
+    env.reset(seed=0, options={"irregularity": "fra-5"})
+    assert env._episode.speed_kmh == own and own == 250.0
+
+
+def test_reset_speed_outside_the_speed_range_is_refused():
+    from envs.motor_suspension import MotorSuspensionEnv
+    ctx = MotorSuspensionEnv(engine="spectral", speed_range=(200, 300))
+    with pytest.raises(ParameterError, match="outside the env's speed_range"):
+        ctx.reset(seed=0, options={"speed_kmh": 350.0})
+    ctx.reset(seed=0, options={"speed_kmh": 250.0})
+    assert ctx._episode.speed_kmh == 250.0
