@@ -108,13 +108,15 @@ def _write_through(src: Path, path: Path) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(path, keep_suffix: bool = True):
+def atomic_path(path, keep_suffix: bool = True, cache: bool = False):
     """``with atomic_path(path) as tmp: writer(tmp)``, for writers that take a file name; ``path``
     appears complete when the block ends (fsynced, then ``os.replace``), or not at all (the
     temporary file is removed on any exception). A character device or a FIFO is written
-    through, never replaced; a block device, socket or folder is refused (module docstring)."""
+    through, never replaced; a block device, socket or folder is refused (module docstring).
+    ``cache``: the file is the package's own (a cache entry), and whatever stands in its place
+    that is not a folder is replaced."""
     path = Path(path)
-    kind = output_kind(path)
+    kind = "file" if cache and not path.is_dir() else output_kind(path)
     if kind == "refused":
         raise OSError(f"{path} is {_kind_name(os.stat(path).st_mode)}; it is not replaced")
     if kind == "through":
@@ -145,18 +147,18 @@ def atomic_path(path, keep_suffix: bool = True):
 
 
 @contextlib.contextmanager
-def atomic_write(path, mode: str = "wb"):
+def atomic_write(path, mode: str = "wb", cache: bool = False):
     """``with atomic_write(path) as f: f.write(...)``: ``path`` appears complete or not at all.
-    ``mode`` is "wb" or "w" (text, UTF-8)."""
-    with atomic_path(path, keep_suffix=False) as tmp:
+    ``mode`` is "wb" or "w" (text, UTF-8); ``cache`` as in atomic_path."""
+    with atomic_path(path, keep_suffix=False, cache=cache) as tmp:
         with open(tmp, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as f:
             yield f
 
 
-def atomic_save(path, write) -> None:
+def atomic_save(path, write, cache: bool = False) -> None:
     """``write(file_object)`` into ``path`` atomically (binary): for writers that take a file
     object (np.savez, np.savetxt, json.dump on a text wrapper, matplotlib's savefig)."""
-    with atomic_write(path, "wb") as f:
+    with atomic_write(path, "wb", cache=cache) as f:
         write(f)
 
 

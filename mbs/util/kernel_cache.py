@@ -242,7 +242,7 @@ def drop_unreadable_kernels(folder: Path) -> int:
                     pass
     if verified != known:
         try:
-            with atomic_write(folder / VERIFIED, "w") as f:
+            with atomic_write(folder / VERIFIED, "w", cache=True) as f:
                 json.dump(verified, f)
         except OSError:
             pass                            # a read-only cache: every start reads the files

@@ -252,7 +252,8 @@ def _save(path: Path, key: str, rec: Receptance) -> None:
     from ...util.fileio import atomic_save
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_save(path, lambda f: np.savez(f, key=key, omega=rec.omega, R=rec.R, dt=rec.dt,
-                                          tail=rec.tail, checksum=_checksum(rec.omega, rec.R)))
+                                          tail=rec.tail, checksum=_checksum(rec.omega, rec.R)),
+                cache=True)     # a FIFO or device in its place is replaced, not written into
 
 
 def _receptance_cached(key: str, sc: Scenario, omega_max: float) -> Receptance:
