@@ -475,3 +475,19 @@ def test_reset_speed_outside_the_speed_range_is_refused():
         ctx.reset(seed=0, options={"speed_kmh": 350.0})
     ctx.reset(seed=0, options={"speed_kmh": 250.0})
     assert ctx._episode.speed_kmh == 250.0
+
+
+# --- 2. plausibility notes ---------------------------------------------------------------------
+def test_a_rotor_speed_that_looks_like_rpm_gets_a_note():
+    from mbs import simulate
+    res = simulate(Scenario(rotor_speed=3750.0), engine="spectral")
+    (note,) = [w for w in res.warnings if "rotor_speed" in w]
+    assert "rpm" in note and "392.7 rad/s" in note and res.to_dict()["outside_validity"] is True
+    assert not [w for w in simulate(Scenario(rotor_speed=500.0), engine="spectral").warnings
+                if "rotor_speed" in w]
+
+
+def test_a_primary_stiffness_in_kn_per_m_gets_a_note():
+    from mbs import simulate
+    res = simulate(Scenario(params=Parameters().replace(Kpz=275.0)), engine="spectral")
+    assert any("Kpz = 275" in w and "kN/m for N/m?" in w for w in res.warnings)

@@ -23,7 +23,6 @@ import numpy as np
 from . import comfort, motor_health, outputs, rotor_health, safety
 from .outputs import coordinate_signal_name  # noqa: F401  (its old place, kept for importers)
 from ..physics.discretisation import discretisation_warnings
-from ..physics.parameters import plausibility_warnings
 from ..util.errors import ParameterError
 from ..physics.parameters import Parameters
 from ..physics.vehicle import CARBODY_POINTS, COORDS, hanger_frame_points, has_rotor
@@ -334,7 +333,7 @@ def make_result(model, engine: str, q, qd, qdd, P, zr, start: float) -> Result:
         static_wheel_load=model.P0 if has_wheels else None,
         discard=scenario.discard, wall_time_s=time.perf_counter() - start,
         coords=model.vehicle.coords,
-        warnings=(discretisation_warnings(scenario, engine) + plausibility_warnings(scenario.params)
+        warnings=(discretisation_warnings(scenario, engine) + scenario.plausibility_warnings()
                   + air_gap_warnings(x, model.vehicle.coords, scenario.params)
                   + rotor_gap_warnings(x, model.vehicle.coords, scenario.params)),
     )

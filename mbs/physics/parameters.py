@@ -100,7 +100,7 @@ class Parameters:
                convention=PER_MOTOR, source=TABLE_1,
                plausible=(0.5, 300.0))
     Kpz: float = _p(2.75e5, "N/m", "stiffness", "primary suspension stiffness, one wheel (axle box)",
-               convention=PER_SIDE, source=TABLE_1)
+               convention=PER_SIDE, source=TABLE_1, plausible=(5e4, 1e7))
     Cpz: float = _p(3.0e4, "N s/m", "damping", "primary suspension damping, one wheel (axle box)",
                convention=PER_SIDE, source=TABLE_1)
     Ksz: float = _p(2.0e5, "N/m", "stiffness", "secondary suspension stiffness, one bogie side",
@@ -423,7 +423,8 @@ def plausibility_warnings(p: Parameters) -> list[str]:
         if rng[0] <= value <= rng[1]:
             continue
         unit = f.metadata["unit"]
-        hint = {"kg": " (tonnes for kg?)", "m": " (millimetres for metres?)"}.get(unit, "")
+        hint = {"kg": " (tonnes for kg?)", "m": " (millimetres for metres?)",
+                "N/m": " (kN/m for N/m?)" if value < rng[0] else ""}.get(unit, "")
         out.append(f"{f.name} = {value:g} {unit} lies outside the plausible range "
                    f"{rng[0]:g}-{rng[1]:g} {unit} of a {f.metadata['doc']}{hint}; it is used as given")
     return out

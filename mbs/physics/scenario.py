@@ -245,6 +245,22 @@ class Scenario:
             return float(self.rotor_speed)
         return ROTOR_SPEED_AT_200 * self.speed_kmh / 200.0
 
+    RPM_LIKE = 3.0      # rotor_speed this many times the speed-proportional value: a note
+
+    def plausibility_warnings(self) -> list[str]:
+        """Values outside what real vehicles have, said (the run goes on with them): the
+        parameters' plausible ranges, and a rotor speed far above the one the gear ratio gives
+        at this speed (392 rad/s at 200 km/h), as a value in rpm would be (x 60 / 2 pi)."""
+        from .parameters import plausibility_warnings
+        out = plausibility_warnings(self.params)
+        geared = ROTOR_SPEED_AT_200 * self.speed_kmh / 200.0
+        if self.rotor_speed is not None and self.rotor_speed > self.RPM_LIKE * max(geared, 1e-9):
+            out.append(f"rotor_speed = {self.rotor_speed:g} rad/s is {self.rotor_speed / geared:.3g} x "
+                       f"the {geared:.4g} rad/s of the gear ratio at {self.speed_kmh:g} km/h "
+                       f"(392 rad/s at 200 km/h); if it is in rpm, that is "
+                       f"{self.rotor_speed * 2 * math.pi / 60:.4g} rad/s; it is used as given")
+        return out
+
     @property
     def unbalance_force(self) -> float:
         """Amplitude (N) of the rotor unbalance force per motor: Mm e w^2 as the paper has it

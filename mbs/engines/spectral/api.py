@@ -8,7 +8,6 @@ import numpy as np
 from ...excitation import irregularity
 from ...analysis import motor_health
 from ...util.errors import ParameterError
-from ...physics.parameters import plausibility_warnings
 from ...physics.scenario import Scenario
 from ...physics.vehicle import check_support
 from .linear import LINEAR_SYMBOLS, _design_split, _linear_cached, other_values
@@ -95,7 +94,7 @@ def solve(sc: Scenario) -> SpectralResult:
                for i, v in std.items()}})
     from ...physics.discretisation import discretisation_warnings
     res.warnings += discretisation_warnings(sc, "spectral")
-    res.warnings += plausibility_warnings(sc.params)
+    res.warnings += sc.plausibility_warnings()
     return res
 
 
