@@ -491,3 +491,19 @@ def test_a_primary_stiffness_in_kn_per_m_gets_a_note():
     from mbs import simulate
     res = simulate(Scenario(params=Parameters().replace(Kpz=275.0)), engine="spectral")
     assert any("Kpz = 275" in w and "kN/m for N/m?" in w for w in res.warnings)
+
+
+# --- 8. parameter files take units as profiles and records do ----------------------------------
+def test_parameter_files_convert_units_of_the_same_quantity(tmp_path):
+    from mbs.physics.paramfiles import load
+    f = tmp_path / "u.toml"
+    f.write_text('Km1 = { value = 2, unit = "MN/m" }\nMm = { value = 0.6, unit = "t" }\n'
+                 'Jm = { value = 0.05, unit = "t m^2" }\nL1 = { value = 250, unit = "mm" }\n'
+                 'Cm2 = { value = 0.5, unit = "kN s/m" }\n')
+    loaded = load(None, [f], warn=False)
+    p = loaded.params
+    assert (p.Km1, p.Mm, p.Jm, p.L1, p.Cm2) == pytest.approx((2e6, 600.0, 50.0, 0.25, 500.0))
+    assert any("L1 250 mm -> 0.25 m" in n for n in loaded.notes)
+    f.write_text('Km1 = { value = 2, unit = "mm" }\n')
+    with pytest.raises(ParameterError, match="Km1 is in N/m.*'mm'"):
+        load(None, [f], warn=False)

@@ -103,7 +103,7 @@ def test_mass_without_inertia_warns_with_radius_of_gyration(tmp_path):
 @pytest.mark.parametrize("text,fragment", [
     ("Kmx = 1e6\n", r"bad\.toml: unknown parameter 'Kmx' \(did you mean Km"),
     ('Km1 = { value = 1e6, unit = "N/m" }\nCm1 = 100\n', r"bad\.toml: Cm1 has no unit"),
-    ('Km1 = { value = 1e6, unit = "kN/m" }\n', r"bad\.toml: Km1 is in N/m.*'kN/m'"),
+    ('Km1 = { value = 1e6, unit = "kg" }\n', r"bad\.toml: Km1 is in N/m.*'kg'"),
     ("Km1 = -5\n", r"bad\.toml: parameter Km1 .*must be in \[0, inf\), got -5"),
     ('Km1 = "stiff"\n', r"bad\.toml: Km1 must be a number"),
     ('convention = "half"\nKm1 = 1\n', r"bad\.toml: convention must be one of"),

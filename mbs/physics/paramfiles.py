@@ -2,7 +2,10 @@
 
 A parameter file (TOML or JSON) has the parameter symbols as top-level keys, each a number in
 the unit ``mbs params`` lists, or a table ``{ value = ..., unit = "..." }``; if any key of a file
-gives a unit, every key must (a file that declares units is checked throughout). Optional
+gives a unit, every key must (a file that declares units is checked throughout). A unit may be
+the model's or another of the same quantity (UNIT_FACTORS: t, mm, kN/m, MN/m, kN s/m, MPa, ...),
+as measured profiles take mm and records g: the value is converted and the run's notes say so;
+a unit of another quantity is refused. Optional
 top-level keys:
 
 * ``convention``: ``"per-rail"`` (the model's own values, the default) or ``"full-vehicle"``:
@@ -56,6 +59,32 @@ class ParamFile:
     convention: str = "per-rail"
     meta: dict = field(default_factory=dict)
     converted: dict = field(default_factory=dict)    # symbol -> (file value, model value)
+    units: dict = field(default_factory=dict)        # symbol -> (value, unit) as the file gives it
+
+
+# the other units a file may give a value in, by the model's unit (normalised): the factor to it;
+# a unit of another quantity is refused ("convert the value")
+UNIT_FACTORS = {
+    "kg": {"t": 1e3, "g": 1e-3},
+    "m": {"mm": 1e-3, "cm": 1e-2, "km": 1e3},
+    "N/m": {"kN/m": 1e3, "MN/m": 1e6, "N/mm": 1e3, "kN/mm": 1e6},
+    "Ns/m": {"kNs/m": 1e3, "Ns/mm": 1e3},
+    "kgm2": {"tm2": 1e3},
+    "kg/m": {"t/m": 1e3},
+    "Pa": {"kPa": 1e3, "MPa": 1e6, "GPa": 1e9, "N/mm2": 1e6},
+    "N/m2": {"kN/m2": 1e3, "MN/m2": 1e6, "N/mm2": 1e6},
+    "Nm2": {"kNm2": 1e3, "MNm2": 1e6},
+    "m4": {"cm4": 1e-8, "mm4": 1e-12},
+}
+
+
+def unit_factor(symbol: str, unit: str) -> float | None:
+    """Factor from ``unit`` to ``symbol``'s unit (1 for that unit itself), or None."""
+    own = _norm_unit(Parameters.unit(symbol))
+    given = _norm_unit(unit)
+    if given == own:
+        return 1.0
+    return UNIT_FACTORS.get(own, {}).get(given)
 
 
 def _norm_unit(u: str) -> str:
@@ -122,8 +151,9 @@ def read_file(path) -> ParamFile:
     known = Parameters.symbols()
     entries = raw["params"]
     with_unit = [k for k, v in entries.items() if isinstance(v, dict) and "unit" in v]
-    values, converted = {}, {}
+    values, converted, units_given = {}, {}, {}
     for key, item in entries.items():
+        scale = 1.0
         if key not in known:
             close = difflib.get_close_matches(key, known, n=3)
             hint = f" (did you mean {', '.join(close)}?)" if close else ""
@@ -135,12 +165,17 @@ def read_file(path) -> ParamFile:
             if "value" not in item or extra:
                 raise ParameterError(f"{name}: {key} must be a number or {{ value = ..., unit = "
                                      f"\"{unit}\" }}, got {item!r}")
-            if "unit" in item and _norm_unit(item["unit"]) != _norm_unit(unit):
-                raise ParameterError(f"{name}: {key} is in {unit}, the file says {item['unit']!r} "
-                                     "(convert the value)")
+            factor = unit_factor(key, item["unit"]) if "unit" in item else 1.0
+            if factor is None:
+                others = ", ".join(UNIT_FACTORS.get(_norm_unit(unit), {}))
+                raise ParameterError(f"{name}: {key} is in {unit}{f' (or {others})' if others else ''}, "
+                                     f"the file says {item['unit']!r} (convert the value)")
             if with_unit and "unit" not in item:
                 raise ParameterError(f"{name}: {key} has no unit while the file declares units "
                                      f"for {', '.join(with_unit[:3])}...; give unit = \"{unit}\"")
+            if factor != 1.0:
+                units_given[key] = (item["value"], item["unit"])
+            scale = factor
             item = item["value"]
         elif with_unit:
             raise ParameterError(f"{name}: {key} has no unit while the file declares units for "
@@ -149,7 +184,7 @@ def read_file(path) -> ParamFile:
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise ParameterError(f"{name}: {key} must be a number in {unit}, got {item!r}")
         try:
-            value = float(item)
+            value = float(item) * scale
         except OverflowError:            # an integer of hundreds of digits
             raise ParameterError(f"{name}: {key} = {str(item)[:20]}... is too large for a number "
                                  f"in {unit}") from None
@@ -163,7 +198,7 @@ def read_file(path) -> ParamFile:
                 converted[key] = (value, value * factor)
                 value *= factor
         values[key] = value
-    return ParamFile(name, values, conv, dict(meta), converted)
+    return ParamFile(name, values, conv, dict(meta), converted, units_given)
 
 
 @dataclass
@@ -227,6 +262,10 @@ def load(preset: str | None = None, files=(), overrides: dict | None = None,
         if pf.convention == "full-vehicle":
             conv = ", ".join(f"{k} {a:g} -> {b:g}" for k, (a, b) in pf.converted.items())
             note += f"; full-vehicle values converted to per rail: {conv or 'none to convert'}"
+        if pf.units:
+            note += "; converted to the model's units: " + ", ".join(
+                f"{k} {v:g} {u} -> {pf.values[k]:g} {Parameters.unit(k)}"
+                for k, (v, u) in pf.units.items())
         if pf.meta.get("source"):
             note += f"; source: {pf.meta['source']}"
         notes.append(note)
