@@ -293,7 +293,7 @@ def plot(c: dict, path) -> None:
     a1.grid(alpha=0.3, which="both")
     a1.legend()
     oc = c["octaves"]
-    a2.semilogx([o["centre_hz"] for o in oc], [o["psd_ratio"] for o in oc], "o-")
+    a2.loglog([o["centre_hz"] for o in oc], [o["psd_ratio"] for o in oc], "o-")   # ratios: log
     a2.axhline(1.0, color="k", lw=0.6)
     a2.set_xlabel("octave band centre [Hz]")
     a2.set_ylabel("PSD ratio measured / run")
