@@ -113,7 +113,7 @@ class Scenario:
         choice("slab_base", self.slab_base, SLAB_BASES)
         if self.n_sleepers is None:
             object.__setattr__(self, "n_sleepers", default_window(self.track, self.slab_base))
-        check_support(self.params, self.motor)
+        check_support(self.params, self.motor, self.motor_rotor)
         check_rotor_ignored(self.params, self.motor_rotor)
         if self.motor_rotor == "separate":
             check_rotor(self.params)

@@ -164,11 +164,6 @@ def check_rotor(p: Parameters) -> None:
     """Refuse a separate rotor the model cannot hold: Mr >= Mw (the wheelset would keep no mass),
     or a magnetic pull at or above the bearings' stiffness in bounce (k_ump >= 2 Kbr) or in
     relative pitch (k_ump Lr^2/12 >= 2 Kbr Lbr^2): the rotor would be pulled onto the stator."""
-    if not p.Kbr > 0:
-        raise ParameterError(
-            f"Kbr = {p.Kbr:g} N/m: with a separate rotor (motor_rotor='separate') the rotor rests "
-            "on its two bearings alone; a zero bearing stiffness leaves it unsupported (the "
-            "magnetic pull would draw it onto the stator); give a positive value")
     if p.Mr >= p.Mw:
         raise ParameterError(
             f"Mr = {p.Mr:g} kg (rotor mass) must be smaller than Mw = {p.Mw:g} kg: with a separate "
@@ -203,11 +198,17 @@ def check_rotor_ignored(p: Parameters, motor_rotor: str) -> None:
             "motor_rotor='separate' (--motor-rotor separate) or leave them out")
 
 
-def check_support(p: Parameters, motor: str) -> None:
+def check_support(p: Parameters, motor: str, motor_rotor: str = "lumped") -> None:
     """Refuse a zero stiffness that leaves a body of the vehicle statically unsupported, by name:
     Km1 or Km2 = 0 with hung motors ("elastic", "isolated": the motor would pivot about its
     other hanger, its pitch held by nothing but the weak bearing Kmb), Kpz = 0 on wheels (the
-    frames would rest on the motors' bearings Kmb, or on nothing with lumped motors)."""
+    frames would rest on the motors' bearings Kmb, or on nothing with lumped motors), Kbr = 0
+    with a separate rotor (checked before check_rotor, whose margins divide by it)."""
+    if motor_rotor == "separate" and not p.Kbr > 0:
+        raise ParameterError(
+            f"Kbr = {p.Kbr:g} N/m: with a separate rotor (motor_rotor='separate') the rotor rests "
+            "on its two bearings alone; a zero bearing stiffness leaves it unsupported (the "
+            "magnetic pull would draw it onto the stator); give a positive value")
     if motor in ("elastic", "isolated"):
         zero = [k for k in ("Km1", "Km2") if not getattr(p, k) > 0]
         if zero:
