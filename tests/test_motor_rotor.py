@@ -101,8 +101,9 @@ def test_refusals():
         Scenario(motor_rotor="separate", params=P.replace(Mr=700.0))
     with pytest.raises(ParameterError, match=r"magnetic pull .* bearing stiffness .* \(margin"):
         Scenario(motor_rotor="separate", params=P.replace(B0=2.5))
-    # the lumped rotor ignores the rotor's values
-    Scenario(params=P.replace(B0=2.5))
+    # the lumped rotor would ignore the rotor's values: refused, not silently accepted (issue 39)
+    with pytest.raises(ParameterError, match="B0=2.5: parameters of the separate rotor"):
+        Scenario(params=P.replace(B0=2.5))
     with pytest.raises(ParameterError, match="motor_rotor"):
         Scenario(motor_rotor="detached")
 
