@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import sys
 from collections.abc import Callable
@@ -131,11 +132,6 @@ def _parser() -> argparse.ArgumentParser:
                           "I; repeatable")
     sim.add_argument("--motor", choices=MOTOR_OPTIONS, default="elastic", help=_MOTOR_HELP)
     sim.add_argument("--motor-rotor", choices=ROTOR_OPTIONS, default="lumped", help=_ROTOR_HELP)
-    sim.add_argument("--mount", choices=mounts.MOUNTS, default=None,
-                     help="the design space of the motor hangers (mbs.physics.mounts): viscous "
-                          "(default: Km1, Km2, Cm1, Cm2), elastomer (Km1, Km2 and the loss "
-                          "factors eta1, eta2 by --set) or hydraulic (the elastomer's and the "
-                          "dampers Ch1, Ch2 by --set)")
     sim.add_argument("--mount-model", choices=rubber.MOUNT_MODELS, default=None,
                      help="the motor hangers: viscous (default, the paper's Km, Cm) or hysteretic "
                           "(rubber Km (1 + i eta) with the loss factors eta1, eta2 of --set, "
@@ -196,6 +192,10 @@ def _parser() -> argparse.ArgumentParser:
     an.add_argument("--start", type=float, default=0.0, metavar="S", help="first simulated time")
     an.add_argument("--length", type=float, default=1.0, metavar="S",
                     help="simulated seconds animated (from --start)")
+    from .analysis.animate import MAX_FRAMES
+    an.add_argument("--max-frames", type=int, default=MAX_FRAMES, metavar="N",
+                    help="refuse more frames than this (length x slowdown x fps; each takes "
+                         "tens of ms to draw, the count and time are stated first)")
 
     md = sub.add_parser("modes", help="eigen analysis of the vehicle on the rigid track "
                                       "(--track: also standing on a track)",
@@ -286,33 +286,17 @@ def _add_set(p):
     p.add_argument("--set", action="append", default=[], metavar="SYMBOL=VALUE",
                    help="override a parameter by its symbol (repeatable); `mbs params` lists "
                         "the symbols with units and meanings")
-
-
-def _mount_design(args) -> tuple[dict, dict]:
-    """(the --set values of the --mount's own variables that are not parameters: eta1, eta2,
-    Ch1, Ch2; the other --set values)."""
-    overrides = parse_assignments(args.set)
-    mount = getattr(args, "mount", None) or "viscous"
-    own = set(mounts.VARIABLES[mount]) - set(Parameters.symbols()) if mount != "viscous" else set()
-    if mount != "viscous":
-        own |= {"eta1", "eta2"}
-    return ({k: float(v) for k, v in overrides.items() if k in own},
-            {k: v for k, v in overrides.items() if k not in own})
-
-
-def _mounted(args):
-    """_loaded's parameters with --mount's design mapped (mbs.physics.mounts.to_parameters, with
-    --mount-model), and the mount's record (None without --mount)."""
-    import dataclasses
-    mount = getattr(args, "mount", None)
-    if mount is None:
-        return _loaded(args), None
-    design, rest = _mount_design(args)
-    loaded = _loaded(args, rest)
-    p = loaded.params
-    over, record = mounts.to_parameters(mount, {"Km1": p.Km1, "Km2": p.Km2, **design}, p,
-                                        mount_model=getattr(args, "mount_model", None) or "viscous")
-    return dataclasses.replace(loaded, params=p.replace(**over)), record
+    from .physics.mounts import MOUNT_ONLY, MOUNTS
+    p.add_argument("--mount", choices=MOUNTS, default=None,
+                   help="motor mount technology (mbs.physics.mounts): viscous (default, the "
+                        "paper's Km, Cm), elastomer (Km1, Km2 with loss factors eta1, eta2: Cm "
+                        "= eta Km / omega_ref) or hydraulic (elastomer plus dampers Ch1, Ch2)")
+    p.add_argument("--mount-set", action="append", default=[], metavar="VAR=VALUE",
+                   help=f"a variable of the --mount ({', '.join(MOUNT_ONLY)}; default eta 0.1, "
+                        "Ch 0); repeatable")
+    p.add_argument("--mount-reference", default=None, metavar="pitch|bounce|HZ",
+                   help="omega_ref of the elastomer's equivalent damping: the motor's pitch "
+                        "(default) or bounce frequency on its mounts, or a frequency in Hz")
 
 
 def _loaded(args, overrides: dict | None = None):
@@ -322,7 +306,60 @@ def _loaded(args, overrides: dict | None = None):
     overrides = parse_assignments(args.set) if overrides is None else dict(overrides)
     if getattr(args, "eccentricity", None) is not None:
         overrides["e"] = args.eccentricity
-    return load(getattr(args, "preset", None), getattr(args, "params", ()), overrides, warn=False)
+    loaded = load(getattr(args, "preset", None), getattr(args, "params", ()), overrides, warn=False)
+    return _mounted(args, loaded, overrides)
+
+
+def _mounted(args, loaded, overrides: dict):
+    """``loaded`` with the hangers of --mount (mbs.physics.mounts.apply), its --mount-set values
+    and --mount-reference; those without an elastomer or hydraulic mount are refused (ignored),
+    and so is --set Cm1 / Cm2 with one (the loss factors give them)."""
+    mount = getattr(args, "mount", None) or "viscous"
+    values = {k: _float("--mount-set", v) for k, v in parse_assignments(args.mount_set).items()}
+    reference = args.mount_reference
+    if mount == "viscous":
+        for option, given in (("--mount-set", values), ("--mount-reference", reference)):
+            if given:
+                raise ParameterError(f"{option}: applies to --mount elastomer or hydraulic only "
+                                     "(the viscous mount has Cm1, Cm2 as parameters: --set); "
+                                     "leave it out")
+        return loaded
+    damping = [k for k in ("Cm1", "Cm2") if k in overrides]
+    if damping:
+        raise ParameterError(f"--set {', '.join(damping)}: with --mount {mount} the damping "
+                             "follows from the loss factors (--mount-set eta1=...); leave it out")
+    losses = [k for k in ("eta1", "eta2") if k in overrides]
+    if losses:
+        raise ParameterError(f"--set {', '.join(losses)}: with --mount {mount} the loss factors "
+                             f"are the mount's (--mount-set {losses[0]}=...); leave it out")
+    if reference is not None:
+        try:
+            reference = float(reference)
+        except ValueError:
+            pass
+    params, record = mounts.apply(mount, loaded.params, values,
+                                  mounts.DEFAULT_REFERENCE if reference is None else reference,
+                                  getattr(args, "mount_model", None) or "viscous")
+    loaded.params = params
+    loaded.mount = record       # the run's record of the mount (Result.inputs["mount"])
+    dampers = (f"; dampers Ch1 {record.get('Ch1', 0.0):g}, Ch2 {record.get('Ch2', 0.0):g} N s/m"
+               if mount == "hydraulic" else "")
+    if "reference_hz" in record:        # the viscous stand-in: Cm = eta Km / omega_ref
+        loaded.notes.append(
+            f"--mount {mount}: Cm1 = {record['Cm1']:.4g}, Cm2 = {record['Cm2']:.4g} N s/m (eta1 "
+            f"{record['eta1']:g}, eta2 {record['eta2']:g} at omega_ref {record['reference_hz']:.3g} "
+            f"Hz, {record['reference']}{dampers})")
+    else:                               # hysteretic: the loss factors themselves
+        loaded.notes.append(f"--mount {mount}: rubber hangers, eta1 {record['eta1']:g}, eta2 "
+                            f"{record['eta2']:g} (--mount-model hysteretic){dampers}")
+    for k in ("Cm1", "Cm2"):
+        loaded.sources[k] = f"--mount {mount}"
+    if record.get("reference_clamped"):
+        loaded.warnings.append(f"--mount {mount}: the mount's own frequency lies outside "
+                               f"{mounts.REFERENCE_RANGE_HZ} Hz; omega_ref taken at "
+                               f"{record['reference_hz']:g} Hz, the nearest end (outside the "
+                               "method's validity)")
+    return loaded
 
 
 def _params(args) -> Parameters:
@@ -341,16 +378,23 @@ def _print_param_notes(loaded) -> None:
 
 def _check_output(option: str, path: str | None, suffixes: tuple) -> None:
     """Refuse, before any work, an output file in a missing or unwritable folder, a name that is
-    a folder, or a wrong extension."""
+    a folder, a block device or socket, or a wrong extension. An existing character device or
+    FIFO (/dev/null, /dev/stdout) is written through, not replaced (mbs.util.fileio)."""
     if path is None:
         return
     import os
     from pathlib import Path
 
-    from .util.fileio import writable_folder
+    from .util.fileio import output_kind, writable_folder
     p = Path(path)
     if p.is_dir() or path.endswith((os.sep, "/")):
         raise ParameterError(f"{option}: {path!r} is a folder; give a file name")
+    kind = output_kind(p)
+    if kind == "through":
+        return
+    if kind == "refused":
+        raise ParameterError(f"{option}: {path!r} is not a regular file (a block device or a "
+                             "socket); it is not written over; give a file name")
     if suffixes and p.suffix.lower() not in suffixes:
         raise ParameterError(f"{option}: {path!r} must end in {' or '.join(suffixes)}")
     if not p.parent.is_dir():
@@ -360,15 +404,48 @@ def _check_output(option: str, path: str | None, suffixes: tuple) -> None:
         raise ParameterError(f"{option}: {path!r} cannot be written: {why}")
 
 
-def _check_outputs(*specs) -> None:
-    """``_check_output`` for each (option, path, suffixes), and one file per name: two options
-    naming one file would leave only the last written."""
+def _same_file(a: str, b: str) -> bool:
+    """Whether two names reach one file: by device and inode where both exist (symlinks, hard
+    links, sub/../), else by their resolved paths."""
     import os
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
+def _input_paths(inputs) -> list[tuple[str, str]]:
+    """(option, path) of the given inputs; an option may give a list of paths."""
+    out = []
+    for option, value in inputs:
+        for path in (value if isinstance(value, (list, tuple)) else (value,)):
+            if path is not None:
+                out.append((option, str(path)))
+    return out
+
+
+def _check_outputs(*specs, inputs=()) -> None:
+    """``_check_output`` for each (option, path, suffixes), one file per name (two options
+    naming one file would leave only the last written), and no output that is one of the
+    command's ``inputs`` ((option, path or list of paths), compared by device and inode, so
+    also through links): it would be destroyed before or while it is read. Inputs that are
+    not regular files (a FIFO would block forever) are refused too."""
+    import os
+
+    from .util.fileio import check_input, output_kind
+    given = _input_paths(inputs)
+    for option, path in given:
+        check_input(path, option)
     seen = {}
     for option, path, suffixes in specs:
         _check_output(option, path, suffixes)
-        if path is None:
+        if path is None or output_kind(path) == "through":
             continue
+        for in_option, in_path in given:
+            if _same_file(path, in_path):
+                raise ParameterError(
+                    f"{option} {path!r} is the input {in_option} {in_path!r}: writing it would "
+                    "destroy the input; give the output another name")
         real = os.path.realpath(path)
         if real in seen:
             raise ParameterError(f"{option} and {seen[real]} name the same file {path!r}; give "
@@ -547,8 +624,14 @@ def _engine_options(engine: str | None = None) -> list:
 
 
 def _refuse_for_engine(args) -> None:
-    """The selected engine's refusals (mbs.engines.protocol.Refusal) of options given."""
-    for refusal in engines.get(args.engine).refusals:
+    """The selected engine's refusals (mbs.engines.protocol.Refusal) of options given, and
+    --seed for a seed-free engine (its result is the ensemble of every realisation)."""
+    engine = engines.get(args.engine)
+    if engine.seed_free and getattr(args, "seed", None) is not None:
+        raise ParameterError(f"--seed: the {args.engine} engine's result does not depend on the "
+                             "realisation (it is the expected value over all of them); leave "
+                             "it out, or use a time-domain engine")
+    for refusal in engine.refusals:
         options = [o for name in refusal.inputs for o in _options_of(name)]
         if any(_given(getattr(args, _dest(o), None)) for o in options):
             names = ", ".join(options)
@@ -576,11 +659,67 @@ def _check_run_outputs(args) -> list[str]:
     _check_outputs(("--output", args.output, (".npz", ".csv")), ("--json", args.json, ()),
                    ("--plot", args.plot, (".png", ".pdf", ".svg")),
                    *((o.cli, getattr(args, _dest(o.cli)), ()) for o in declared
-                     if o.output == "file"))
+                     if o.output == "file"),
+                   inputs=(("--profile", args.profile), ("--params", args.params)))
     for o in declared:
         if o.output == "folder":
             _check_folder(o.cli, getattr(args, _dest(o.cli)))
     return [o.cli for o in declared if getattr(args, _dest(o.cli)) is not None]
+
+
+def _written_files(option: str, path: str, kind: str, since: float) -> tuple[list, str | None]:
+    """(files an engine's output option wrote in this run, what is wrong with them or None).
+    A file output must be a non-empty text file written since ``since``, ending with a whole
+    line; a folder output must hold such files, and as text tables (one row a sample, every sensor
+    sampled alike) all of one number of rows: a full disk leaves empty or short files behind."""
+    import os
+    from pathlib import Path
+    if kind == "file":
+        files = [Path(path)] if os.path.isfile(path) else []
+    else:
+        files = sorted(f for f in Path(path).iterdir() if f.is_file()) if os.path.isdir(path) else []
+    files = [f for f in files if f.stat().st_mtime >= since - 1.0]
+    if not files:
+        return files, "nothing was written"
+    empty = [f.name for f in files if f.stat().st_size == 0]
+    if empty:
+        return files, (f"{len(empty)} of {len(files)} files are empty ({', '.join(empty[:4])}"
+                       f"{', ...' if len(empty) > 4 else ''}); the disk may be full")
+    torn = []
+    for f in files:
+        with open(f, "rb") as fh:
+            fh.seek(-1, 2)
+            if fh.read(1) != b"\n":
+                torn.append(f.name)
+    if torn:
+        return files, (f"{len(torn)} of {len(files)} files end mid-line ({', '.join(torn[:4])}"
+                       f"{', ...' if len(torn) > 4 else ''}); the disk may be full")
+    if kind == "folder":
+        rows = {}
+        for f in files:
+            with open(f, "rb") as fh:
+                rows[f.name] = sum(chunk.count(b"\n") for chunk in iter(lambda: fh.read(1 << 20), b""))
+        most = max(rows.values())
+        short = [n for n, r in rows.items() if r < most]
+        if short:
+            return files, (f"{len(short)} of {len(files)} files are shorter than the others "
+                           f"({', '.join(short[:4])}{', ...' if len(short) > 4 else ''}: fewer "
+                           f"than {most} lines); the disk may be full")
+    return files, None
+
+
+def _verify_engine_outputs(args, written: list[str], since: float) -> set:
+    """The engines' output options given whose files are missing, empty or short (reported as
+    errors, not as written: an engine's own writer, Exudyn's, does not fail on a full disk)."""
+    kinds = {o.cli: o.output for o in _engine_options() if o.output}
+    failed = set()
+    for option in written:
+        path = getattr(args, _dest(option))
+        _, why = _written_files(option, path, kinds[option], since)
+        if why:
+            print(f"error: could not write {option} {path}: {why}", file=sys.stderr)
+            failed.add(option)
+    return failed
 
 
 def _simulate(args) -> int:
@@ -589,13 +728,18 @@ def _simulate(args) -> int:
     values, given = _scenario_values(args)
     refuse_ignored(values, lambda rule: rule.field in given, _OptionSpelling())
     _carbody_modes(args)
-    loaded, mount = _mounted(args)
+    loaded = _loaded(args)
+    mount = loaded.mount
     _print_param_notes(loaded)
     sc = _scenario(args, loaded.params)
     options = _run_options(args)
+    import time
+    started = time.time()
     res = simulate(sc, engine=args.engine, progress=False if args.quiet else None, **options)
+    failed = _verify_engine_outputs(args, written, started)
     for option in written:
-        print(f"wrote {getattr(args, _dest(option))}", file=sys.stderr)
+        if option not in failed:
+            print(f"wrote {getattr(args, _dest(option))}", file=sys.stderr)
     res.inputs["parameter_sources"] = loaded.record()
     if mount is not None:
         res.inputs["mount"] = mount
@@ -604,11 +748,12 @@ def _simulate(args) -> int:
         print(f"warning: {w}", file=sys.stderr)
     writers = [(path, write) for path, write in ((args.json, res.to_json), (args.output, getattr(res, "save", None)),
                                                  (args.plot, res.plot)) if path]
-    return _write_all(writers)
+    return max(_write_all(writers), 1 if failed else 0)
 
 
 def _modes(args) -> int:
-    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")),
+                   inputs=(("--params", args.params),))
     if args.plot_modes < 1:
         raise ParameterError(f"--plot-modes must be at least 1, got {args.plot_modes}")
     from .analysis.modes import modal_table, plot_modes
@@ -652,7 +797,7 @@ IRREGULARITY_CONVENTION = "z positive down (rail below its design level)"
 
 
 def _irregularity(args) -> int:
-    _check_output("--output", args.output, (".csv", ".npz"))
+    _check_outputs(("--output", args.output, (".csv", ".npz")))
     if not (np.isfinite(args.dx) and 0 < args.dx <= 10.0):
         raise ParameterError(f"--dx must be in (0, 10] m, got {args.dx}")
     if not (np.isfinite(args.length) and 0 < args.length <= 1e6):
@@ -666,6 +811,7 @@ def _irregularity(args) -> int:
         raise ParameterError(
             f"--dx {args.dx} m is too coarse for the shortest wavelength {shortest:g} m: the samples "
             f"would alias it; use --dx <= {shortest / 2:g} m (or a longer --wavelengths MIN)")
+    _check_irregularity_memory(args)
     if args.dx > shortest / 4:
         print(f"warning: --dx {args.dx} m gives fewer than 4 samples per shortest wavelength "
               f"({shortest:g} m): linear interpolation between them is poor", file=sys.stderr)
@@ -697,11 +843,30 @@ def _irregularity(args) -> int:
     return status
 
 
+IRREGULARITY_BYTES_PER_POINT = 96   # x, z, the interpolation's temporaries, the CSV's columns
+                                    # (tracemalloc peak 80 B a point, 1e6 points)
+
+
+def _check_irregularity_memory(args) -> None:
+    """Refuse, before any work, a sample whose arrays would not fit in the memory available
+    (as simulate's check_memory does for its histories)."""
+    from .util import memory
+    points = math.floor(args.length / args.dx) + 1
+    need, have = points * IRREGULARITY_BYTES_PER_POINT, memory.available_memory()
+    if have is not None and need > have:
+        raise ParameterError(
+            f"--length {args.length:g} m at --dx {args.dx:g} m is {points:.4g} points, about "
+            f"{need / 1e9:.3g} GB in memory, more than the {have / 1e9:.1f} GB available (free "
+            "memory, the process's ulimit -v and its cgroup's limit): raise --dx or shorten "
+            "--length")
+
+
 def _animate(args) -> int:
-    _check_output("--out", args.out, (".gif", ".mp4"))
+    _check_outputs(("--out", args.out, (".gif", ".mp4")), inputs=(("NPZ", args.npz),))
     from .analysis.animate import animate
     factor = animate(args.npz, args.out, exaggeration=args.exaggeration, fps=args.fps,
-                     slowdown=args.slowdown, start=args.start, length=args.length)
+                     slowdown=args.slowdown, start=args.start, length=args.length,
+                     max_frames=args.max_frames)
     print(f"wrote {args.out} (displacements x {factor:g})", file=sys.stderr)
     return 0
 
@@ -797,7 +962,7 @@ def _receptance(args) -> int:
 
 
 def _params_command(args) -> int:
-    _check_output("--export", args.export, (".toml",))
+    _check_outputs(("--export", args.export, (".toml",)), inputs=(("--params", args.params),))
     from .physics.paramfiles import export_toml, table
     loaded = _loaded(args)
     for w in loaded.warnings:
@@ -813,7 +978,8 @@ def _params_command(args) -> int:
 
 
 def _compare(args) -> int:
-    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")))
+    _check_outputs(("--json", args.json, ()), ("--plot", args.plot, (".png", ".pdf", ".svg")),
+                   inputs=(("MEASURED", args.measured), ("RUN", args.run)))
     from .analysis import compare
     c = compare.compare(args.measured, args.run, args.signal, args.band, args.discard)
     print(compare.summary(c))

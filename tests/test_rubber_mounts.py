@@ -149,7 +149,8 @@ def test_evaluate_and_the_cli_map_an_elastomer_design_to_rubber(capsys):
     assert ev.metrics["motor1_pitch_acc_rms"] == pytest.approx(direct["motor1_pitch_acc_rms"], rel=1e-9)
     assert ev.inputs["mount"]["mount_model"] == "hysteretic"
     assert main(["simulate", "--engine", "spectral", "--track", "rigid", "--mount", "elastomer",
-                 "--mount-model", "hysteretic", "--set", "eta1=0.3", "--set", "eta2=0.3"]) == 0
+                 "--mount-model", "hysteretic", "--mount-set", "eta1=0.3",
+                 "--mount-set", "eta2=0.3"]) == 0
     out = capsys.readouterr().out
     pitch = [line for line in out.splitlines() if "motor1 pitch acc" in line][0]
     assert float(pitch.split()[-2]) == pytest.approx(direct["motor1_pitch_acc_rms"], rel=1e-3)

@@ -241,7 +241,9 @@ def _read_cached(path: str, mtime_ns: int, size: int) -> MeasuredProfile:
 
 def read(path) -> MeasuredProfile:
     """The profile in ``path`` (checked, cached on the file's path, mtime and size)."""
+    from ..util.fileio import check_input
     p = Path(path)
+    check_input(p, "--profile")        # a FIFO would block the reader forever
     try:
         st = p.stat()
     except OSError as exc:
@@ -321,6 +323,8 @@ class Placed:
         keep = (f > 0) & (S > 0)
         f, S = f[keep], S[keep] / (2 * np.pi)
         fq = np.asarray(omega, dtype=float) / (2 * np.pi)
+        if f.size == 0:         # a profile without undulation in the band (all zero): a smooth
+            return np.zeros_like(fq)   # track, as the time-domain engines run on it
         return np.exp(np.interp(np.log(np.maximum(fq, f[0])), np.log(f), np.log(S)))
 
     def used(self, s_first: float, s_last: float) -> tuple:

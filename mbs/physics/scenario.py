@@ -27,7 +27,7 @@ from .rail import DEFAULT_RAIL, RAIL_OPTIONS
 from .slab import DEFAULT_SLAB_BAYS, DEFAULT_SLAB_MODES_PER_BAY, SLAB_BASES, SlabWindow, slab_window
 from .track import TRACK_OPTIONS, TrackWindow, track_window
 from .vehicle import (MOTOR_OPTIONS, ROTOR_OPTIONS, VehicleModel, build_vehicle,
-                      carbody_bending_modes, check_rotor)
+                      carbody_bending_modes, check_rotor, check_rotor_ignored, check_support)
 
 ROTOR_SPEED_AT_200 = 392.0  # rad/s at 200 km/h (paper, Section 3); proportional to speed
 DEFAULT_SLEEPERS = 60       # ballasted track, chosen by the convergence study in docs/model.md
@@ -124,6 +124,8 @@ class Scenario:
         choice("slab_base", self.slab_base, SLAB_BASES)
         if self.n_sleepers is None:
             object.__setattr__(self, "n_sleepers", default_window(self.track, self.slab_base))
+        check_support(self.params, self.motor, self.motor_rotor)
+        check_rotor_ignored(self.params, self.motor_rotor)
         if self.motor_rotor == "separate":
             check_rotor(self.params)
         if self.profile is not None:
@@ -267,6 +269,22 @@ class Scenario:
             return float(self.rotor_speed)
         return ROTOR_SPEED_AT_200 * self.speed_kmh / 200.0
 
+    RPM_LIKE = 3.0      # rotor_speed this many times the speed-proportional value: a note
+
+    def plausibility_warnings(self) -> list[str]:
+        """Values outside what real vehicles have, said (the run goes on with them): the
+        parameters' plausible ranges, and a rotor speed far above the one the gear ratio gives
+        at this speed (392 rad/s at 200 km/h), as a value in rpm would be (x 60 / 2 pi)."""
+        from .parameters import plausibility_warnings
+        out = plausibility_warnings(self.params)
+        geared = ROTOR_SPEED_AT_200 * self.speed_kmh / 200.0
+        if self.rotor_speed is not None and self.rotor_speed > self.RPM_LIKE * max(geared, 1e-9):
+            out.append(f"rotor_speed = {self.rotor_speed:g} rad/s is {self.rotor_speed / geared:.3g} x "
+                       f"the {geared:.4g} rad/s of the gear ratio at {self.speed_kmh:g} km/h "
+                       f"(392 rad/s at 200 km/h); if it is in rpm, that is "
+                       f"{self.rotor_speed * 2 * math.pi / 60:.4g} rad/s; it is used as given")
+        return out
+
     @property
     def unbalance_force(self) -> float:
         """Amplitude (N) of the rotor unbalance force per motor: Mm e w^2 as the paper has it
@@ -317,6 +335,7 @@ class Scenario:
         if (self.motor_rotor != "separate" and isinstance(params, Parameters)
                 and unchecked.issuperset(changed)
                 and all(0.0 <= getattr(params, k) <= 1.0 for k in self.LOSS_FACTORS & set(changed))):
+            check_support(params, self.motor)      # Km1 = 0 or Km2 = 0: an unsupported motor
             new = copy.copy(self)
             object.__setattr__(new, "params", params)
             return new

@@ -58,6 +58,8 @@ COORDS = ("zc", "bc", "zt1", "bt1", "zt2", "bt2", "zw1", "zw2", "zw3", "zw4",
 IDX = {name: i for i, name in enumerate(COORDS)}
 MOTOR_OPTIONS = ("elastic", "lumped", "isolated")
 ROTOR_OPTIONS = ("lumped", "separate")     # the paper's rotor in the wheelset, or its own body
+# the parameters only a separate rotor reads (g0 and e are read by the lumped rotor too)
+SEPARATE_ROTOR_SYMBOLS = ("Mr", "Jr", "Kbr", "Cbr", "Lbr", "Kcp", "Ccp", "Rr", "Lr", "B0")
 ROTOR_COORDS = tuple(f"{d}r{i}" for i in range(1, 5) for d in ("z", "b"))
 MU0 = 4e-7 * math.pi        # vacuum permeability, H/m
 CARBODY_OPTIONS = ("rigid", "flexible")
@@ -192,6 +194,49 @@ def check_rotor(p: Parameters) -> None:
             f"unbalanced magnetic pull in relative pitch k_ump Lr^2/12 = {kp:.4g} N m/rad is at "
             f"or above the bearing pitch stiffness 2 Kbr Lbr^2 = {kbp:.4g} N m/rad (margin "
             f"{kbp - kp:.4g} N m/rad): the rotor would tilt onto the stator; raise Kbr or Lbr")
+
+
+def check_rotor_ignored(p: Parameters, motor_rotor: str) -> None:
+    """Refuse parameters of the separate rotor (SEPARATE_ROTOR_SYMBOLS) changed from Table 1
+    with the lumped rotor, which would ignore them."""
+    if motor_rotor == "separate":
+        return
+    table1 = Parameters()
+    changed = [k for k in SEPARATE_ROTOR_SYMBOLS if getattr(p, k) != getattr(table1, k)]
+    if changed:
+        raise ParameterError(
+            f"{', '.join(f'{k}={getattr(p, k):g}' for k in changed)}: parameters of the separate "
+            "rotor, ignored by the lumped rotor (the paper's, part of Mw); give "
+            "motor_rotor='separate' (--motor-rotor separate) or leave them out")
+
+
+def check_support(p: Parameters, motor: str, motor_rotor: str = "lumped") -> None:
+    """Refuse a zero stiffness that leaves a body of the vehicle statically unsupported, by name:
+    Km1 or Km2 = 0 with hung motors ("elastic", "isolated": the motor would pivot about its
+    other hanger, its pitch held by nothing but the weak bearing Kmb), Kpz = 0 on wheels (the
+    frames would rest on the motors' bearings Kmb, or on nothing with lumped motors), Kbr = 0
+    with a separate rotor (checked before check_rotor, whose margins divide by it)."""
+    if motor_rotor == "separate" and not p.Kbr > 0:
+        raise ParameterError(
+            f"Kbr = {p.Kbr:g} N/m: with a separate rotor (motor_rotor='separate') the rotor rests "
+            "on its two bearings alone; a zero bearing stiffness leaves it unsupported (the "
+            "magnetic pull would draw it onto the stator); give a positive value")
+    if motor in ("elastic", "isolated"):
+        zero = [k for k in ("Km1", "Km2") if not getattr(p, k) > 0]
+        if zero:
+            other = {"Km1": "Km2", "Km2": "Km1"}
+            why = (f"each motor would hang on {other[zero[0]]} alone and pivot about it, its "
+                   f"pitch held only by the bearing Kmb = {p.Kmb:g} N/m" if len(zero) == 1
+                   else "the motors would hang on nothing but the bearing Kmb")
+            raise ParameterError(
+                f"a statically unsupported motor (zero: {', '.join(zero)}): {why}, metres of "
+                "sag; give positive hanger stiffnesses (--motor lumped takes each motor as part "
+                "of its frame, without hangers)")
+    if motor != "isolated" and not p.Kpz > 0:
+        raise ParameterError(
+            f"Kpz = {p.Kpz:g} N/m: with no primary suspension the bogie frames would rest on "
+            f"{'the motor bearings Kmb = ' + format(p.Kmb, 'g') + ' N/m' if motor == 'elastic' else 'nothing'}"
+            " (statically unsupported: metres of sag); give a positive value")
 
 
 def carbody_bending_modes(carbody: str, carbody_modes) -> int:
