@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from mbs import Parameters, Scenario, simulate
 from mbs.analysis.modes import modal_table
-from mbs.physics.vehicle import ump_stiffness
+from mbs.physics.vehicle import SEPARATE_ROTOR_SYMBOLS, ump_stiffness
 
 RESPONSE_KEYS = ("motor1_z_acc_rms", "motor1_pitch_acc_rms", "frame1_z_acc_rms", "frame1_pitch_acc_rms",
                  "frame1_motor1_km1_z_acc_rms", "wheel1_force_std", "carbody_z_acc_rms",
@@ -79,7 +79,17 @@ def frame_pitch_mode(p: Parameters, motor_rotor: str) -> tuple:
     return m["frequency_hz"], m["damping_ratio"]
 
 
+def for_rotor(p: Parameters, motor_rotor: str) -> Parameters:
+    """``p`` as a run with ``motor_rotor`` takes it: the lumped rotor has none of the separate
+    rotor's parameters (a Scenario refuses them changed), so they go back to Table 1's there."""
+    if motor_rotor == "separate":
+        return p
+    table1 = Parameters()
+    return p.replace(**{k: getattr(table1, k) for k in SEPARATE_ROTOR_SYMBOLS})
+
+
 def headline(p: Parameters, motor_rotor: str, speed: float = 250.0) -> dict:
+    p = for_rotor(p, motor_rotor)
     m = simulate(Scenario(speed_kmh=speed, motor_rotor=motor_rotor, params=p), "spectral").metrics()
     out = {k: m[k] for k in HEADLINE}
     out["frame_pitch_hz"], out["frame_pitch_zeta"] = frame_pitch_mode(p, motor_rotor)

@@ -278,7 +278,7 @@ class Scenario:
         from .parameters import plausibility_warnings
         out = plausibility_warnings(self.params)
         geared = ROTOR_SPEED_AT_200 * self.speed_kmh / 200.0
-        if self.rotor_speed is not None and self.rotor_speed > self.RPM_LIKE * max(geared, 1e-9):
+        if self.rotor_speed is not None and geared > 0 and self.rotor_speed > self.RPM_LIKE * geared:
             out.append(f"rotor_speed = {self.rotor_speed:g} rad/s is {self.rotor_speed / geared:.3g} x "
                        f"the {geared:.4g} rad/s of the gear ratio at {self.speed_kmh:g} km/h "
                        f"(392 rad/s at 200 km/h); if it is in rpm, that is "
