@@ -36,7 +36,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from . import motor_health
 from ..physics.parameters import GRAVITY, Parameters
@@ -133,4 +132,5 @@ def critical_eccentricity_ratio(p: Parameters) -> float:
     if k <= 0:
         return 1.0
     f = lambda eps: k * (1 + 2 * eps ** 2) * (1 - eps ** 2) ** -2.5 - kb
+    from scipy.optimize import brentq    # here: scipy.optimize costs 0.3 s at import mbs
     return float(brentq(f, 0.0, 1.0 - 1e-12)) if f(0.0) < 0 else 0.0
