@@ -122,7 +122,6 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     no_w, no_r = np.zeros((0, nv)), np.zeros((nv, 0))
     no_b, no_1 = np.zeros((0, 0)), np.zeros(0)
     no_f = np.zeros((out_q.shape[0], 0))
-    nm = S.shape[0]
     end = n0 + n_steps
     n = n0
     while n < end:
@@ -253,7 +252,29 @@ class Chunk:
         self.min_contact_force, self.step, self.t = min_contact_force, step, t
 
 
-class NewmarkStepper:
+class StepperState:
+    """What a stepper's state says of itself (NewmarkStepper and the Exudyn damping stepper):
+    step ``n`` of ``n_total`` at ``dt``, the applied coefficients ``out_c`` and forces ``out_u``."""
+
+    @property
+    def t(self) -> float:
+        return self.n * self.dt
+
+    @property
+    def steps_left(self) -> int:
+        return self.n_total - self.n
+
+    def damping_history(self) -> np.ndarray:
+        """(steps + 1, 8) the hanger dampers' coefficients (N s/m) applied over the step ending at each
+        step (row 0: the initial ones), so far."""
+        return self.out_c[:self.n + 1]
+
+    def force_history(self) -> np.ndarray:
+        """(steps + 1, 8) the active hanger forces (lagged), N, per step so far."""
+        return self.out_u[:self.n + 1]
+
+
+class NewmarkStepper(StepperState):
     """The Newmark engine for one Scenario, advanced in chunks with the hanger dampers'
     coefficients (and optionally active hanger forces) as inputs. ``scenario.duration`` fixes
     the run's length (the excitation is precomputed); ``scenario.motor`` must be "elastic"
@@ -382,14 +403,6 @@ class NewmarkStepper:
         s[24:32] = self.Wh @ self.vv
         return s
 
-    @property
-    def t(self) -> float:
-        return self.n * self.dt
-
-    @property
-    def steps_left(self) -> int:
-        return self.n_total - self.n
-
     def advance(self, n_steps: int, c_dampers, lag_s: float = 0.0, force=None,
                 lag_update: str = "step") -> Chunk:
         """March ``n_steps`` Newmark steps with the hanger dampers commanded to ``c_dampers``
@@ -477,14 +490,6 @@ class NewmarkStepper:
         k = self.n + 1
         return (self.out_q[:k], self.out_v[:k], self.out_a[:k], self.out_P[:k], self.out_zr[:k])
 
-    def damping_history(self) -> np.ndarray:
-        """(steps + 1, 8) the hanger dampers' coefficients (N s/m) applied over the step ending at each
-        step (row 0: the initial ones), so far."""
-        return self.out_c[:self.n + 1]
-
-    def force_history(self) -> np.ndarray:
-        """(steps + 1, 8) the active hanger forces (lagged), N, per step so far."""
-        return self.out_u[:self.n + 1]
 
     def result(self, start: float | None = None) -> Result:
         """The Result of the run so far (engine "newmark"), as ``simulate`` gives it: from t = 0

@@ -23,13 +23,13 @@ import numpy as np
 
 from ...analysis.results import make_result
 from ...util.errors import ParameterError, SolverError
-from ..newmark_stepper import (HANGERS, N_DAMPERS, N_SENSORS, Chunk, NewmarkStepper,
+from ..newmark_stepper import (HANGERS, N_DAMPERS, N_SENSORS, Chunk, NewmarkStepper, StepperState,
                                _chunk_outputs, _lag_block)
 
 _STOP = "stop"
 
 
-class ExudynDampingStepper:
+class ExudynDampingStepper(StepperState):
     def __init__(self, scenario, model=None):
         # the geometry, passive coefficients and built model: those of the Newmark stepper
         self._geo = NewmarkStepper(scenario, model)
@@ -115,14 +115,6 @@ class ExudynDampingStepper:
             return self._geo.sensors_now()
         raise NotImplementedError("sensors_now after the first chunk: use advance's sensors")
 
-    @property
-    def t(self) -> float:
-        return self.n * self.dt
-
-    @property
-    def steps_left(self) -> int:
-        return self.n_total - self.n
-
     def advance(self, n_steps: int, c_dampers, lag_s: float = 0.0, force=None,
                 lag_update: str = "step") -> Chunk:
         """As NewmarkStepper.advance (semi-active: ``force`` must be None)."""
@@ -163,12 +155,6 @@ class ExudynDampingStepper:
                        self._geo.S, self._geo.Fw, self.Wh, self._sensors, self._msq)
         return Chunk(self._sensors.copy(), self._msq[:3].copy(), float(self._msq[3]), end,
                      end * self.dt)
-
-    def damping_history(self) -> np.ndarray:
-        return self.out_c[:self.n + 1]
-
-    def force_history(self) -> np.ndarray:
-        return self.out_u[:self.n + 1]
 
     def histories(self):
         h, k = self.system._hist, self.n + 1
