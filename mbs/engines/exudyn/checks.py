@@ -147,6 +147,12 @@ def changed_items(mbs, snapshot: dict, skip: dict) -> list[str]:
     return out
 
 
+def listed(changes: list, sep: str, most: int) -> str:
+    """The first ``most`` changes joined by ``sep``, and how many more there are."""
+    more = f"{sep}{len(changes) - most} more" if len(changes) > most else ""
+    return sep.join(changes[:most]) + more
+
+
 def _short(value) -> str:
     a = np.asarray(value)
     return np.array2string(a, precision=6, threshold=6) if a.ndim else repr(value)

@@ -231,8 +231,8 @@ class ExudynSystem:
         changed = checks.changed_items(self.mbs, self._items0, self._item_skip)
         if changed:
             raise ParameterError(
-                "items the engine built were changed (" + "; ".join(changed[:4])
-                + (f"; {len(changed) - 4} more" if len(changed) > 4 else "") + "): the run "
+                "items the engine built were changed (" + checks.listed(changed, "; ", 4)
+                + "): the run "
                 "honoured them but the Result's forces and metrics use the scenario's "
                 "parameters; build the system from a Scenario with the values wanted "
                 "(Parameters(...)), or read Exudyn's own sensors")
@@ -413,8 +413,7 @@ class ExudynSystem:
         changed = checks.settings_changes(self.settings, self.simulation_settings("exudyn"))
         if changed and newton == "accelerated":
             raise ParameterError(
-                "system.settings was changed (" + ", ".join(changed[:5])
-                + (f", {len(changed) - 5} more" if len(changed) > 5 else "") + "): "
+                "system.settings was changed (" + checks.listed(changed, ", ", 5) + "): "
                 "solve(newton='accelerated') runs its own settings (its Newton update is made "
                 "for the scenario's Newmark step); run the changed settings with "
                 "system.solve(newton='exudyn') or system.mbs.SolveDynamic(system.settings)")
