@@ -135,8 +135,8 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--mount-model", choices=rubber.MOUNT_MODELS, default=None,
                      help="the motor hangers: viscous (default, the paper's Km, Cm) or hysteretic "
                           "(rubber Km (1 + i eta) with the loss factors eta1, eta2 of --set, "
-                          "in parallel with Cm: exact on the spectral engine, a fitted Maxwell "
-                          "ladder on newmark; docs/mounts.md)")
+                          "in parallel with Cm: exact on the spectral engine, the causal rubber "
+                          "with storage Km at f_Km as a Maxwell ladder on newmark; docs/mounts.md)")
     sim.add_argument("--rotor-speed", type=float, default=None, metavar="RAD_PER_S",
                      help="rotor speed (rad/s); default 392 rad/s at 200 km/h, proportional to speed")
     sim.add_argument("--eccentricity", type=float, default=None, metavar="M",

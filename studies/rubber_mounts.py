@@ -1,24 +1,27 @@
-"""Rubber motor hangers: the Maxwell-ladder fit of K (1 + i eta) and what it does to the responses.
+"""Rubber motor hangers: the causal rubber of K (1 + i eta), its Maxwell-ladder fit, and what they
+do to the responses.
 
     python -m studies.rubber_mounts --fit --eta 0.3             # print one fit and its errors
     python -m studies.rubber_mounts --out docs/mounts           # the whole study (about a minute)
 
 ``--fit`` prints the fitted ladder of each ``--eta`` (mbs.physics.rubber.fit: the elastic
-spring a0 and the branches a_j, tau_j, per unit K) and its largest errors against K (1 + i eta)
-over 1-500 Hz, beside the Kramers-Kronig rise (2 eta / pi) ln(500) that any causal model with
-that loss over the band has in its storage stiffness.
+spring a0 and the branches a_j, tau_j, per unit K, anchored at the Table 1 design's pitch
+frequency) and its largest errors over 1-500 Hz against the causal constant-loss rubber it
+stands for, and how far that rubber's magnitude departs from the constant |K (1 + i eta)|.
 
-``--out`` writes fit.png (the ladders' storage stiffness and loss factor against K (1 + i eta)
-for eta 0.05, 0.1, 0.2, 0.3), fit.json, and engines.md / engines.json: for the hysteretic
-elastomer design (Table 1's stiffness, eta = 0.3, no damper) at 250 km/h on the rigid and the
-ballasted track, the RMS of the motor, frame and hanger forces
+``--out`` writes fit.png (storage stiffness and loss factor of the ladders, of the causal rubber
+and of K (1 + i eta), eta 0.05, 0.1, 0.2, 0.3), fit.json, and engines.md / engines.json: for the
+hysteretic elastomer design (Table 1's stiffness, eta = 0.3, no damper) at 250 km/h on the
+rigid and the ballasted track, the RMS of the motor, frame and hanger forces
 
-* on the spectral engine with the exact K (1 + i eta) (``exact``) and with the fitted ladder
-  (``fitted``, the time-domain model in the frequency domain, exactly);
-* the viscous stand-in Cm = eta K / omega_ref (``viscous``, today's elastomer mapping);
+* on the spectral engine with K (1 + i eta) (``exact``), the causal rubber (``causal``) and its
+  fitted ladder (``fitted``, the time-domain model in the frequency domain, exactly);
+* the viscous stand-in Cm = eta K / omega_ref (``viscous``, the elastomer mapping);
 * on the Newmark engine (the fitted ladder as internal variables), against the spectral
   engine's response to the same realisation with the fitted ladder (paired, warped to the
-  time step): that pair checks the time integration alone.
+  time step: the time integration alone) and against the exact K (1 + i eta);
+* and the anchor: the causal rubber's responses over K (1 + i eta)'s for storage Km at
+  10-40 Hz (the parameter f_Km).
 """
 from __future__ import annotations
 
@@ -42,42 +45,57 @@ SIGNALS = ("motor1_z_acc", "motor1_pitch_acc", "frame1_z_acc", "motor1_km1_force
 SPECTRAL_KEYS = {"motor1_km1_force": "motor1_km1_force_std", "motor1_km2_force": "motor1_km2_force_std"}
 
 
+def _anchor_hz() -> float:
+    """The Table 1 design's pitch frequency on its hangers: where the rubber's storage is Km."""
+    return float(mounts.rubber_reference_hz(Parameters()))
+
+
 def fit_table(etas=ETAS) -> list[dict]:
-    """One row per eta: the fit's errors over 1-500 Hz and the causal storage rise."""
+    """One row per eta: the fit's errors over 1-500 Hz against the causal rubber, its static
+    stiffness, and the causal rubber's departure from the constant |K (1 + i eta)|."""
     rows = []
     for eta in etas:
-        e = rubber.fit_errors(rubber.fit(eta))
+        e = rubber.fit_errors(rubber.fit(eta), _anchor_hz())
         e["causal_storage_rise"] = rubber.causal_storage_rise(eta)
+        e["magnitude_vs_constant_min"], e["magnitude_vs_constant_max"] = e.pop("magnitude_vs_constant")
         rows.append(e)
     return rows
 
 
 def print_fit(eta: float) -> None:
-    lad = rubber.fit(eta)
-    e = rubber.fit_errors(lad)
-    print(f"Maxwell ladder for eta = {eta:g} (per unit K), fitted over {rubber.FIT_BAND_HZ[0]:g}-"
-          f"{rubber.FIT_BAND_HZ[1]:g} Hz:")
-    print(f"  elastic spring a0 = {lad.a0:.4f}")
+    f_ref = _anchor_hz()
+    lad = rubber.hanger_ladder(eta, f_ref)
+    e = rubber.fit_errors(lad, f_ref)
+    print(f"Maxwell ladder for eta = {eta:g} (per unit K, storage K at {f_ref:.4g} Hz), fitted over "
+          f"{rubber.FIT_BAND_HZ[0]:g}-{rubber.FIT_BAND_HZ[1]:g} Hz to the causal constant-loss rubber:")
+    print(f"  elastic spring a0 = {lad.a0:.4f} (static stiffness / K)")
     for a, tau in zip(lad.a, lad.tau):
         print(f"  branch a = {a:.4f}, tau = {tau:.4e} s (relaxation frequency {1 / (2 * math.pi * tau):.3g} Hz)")
-    print(f"  largest magnitude error {100 * e['magnitude_error']:.1f} % (at {e['magnitude_error_at_hz']:.3g} Hz), "
-          f"loss factor error {100 * e['loss_factor_error']:.1f} % (at {e['loss_factor_error_at_hz']:.3g} Hz)")
-    print(f"  a causal stiffness with the loss eta K over the band has a storage stiffness rising by "
-          f"(2 eta / pi) ln(f2/f1) = {rubber.causal_storage_rise(eta):.3f} K across it "
-          f"(Kramers-Kronig): the 2 % target is out of reach of any causal model")
+    print(f"  largest errors against the causal rubber: magnitude {100 * e['magnitude_error']:.2g} % "
+          f"(at {e['magnitude_error_at_hz']:.3g} Hz), loss factor {100 * e['loss_factor_error']:.2g} % "
+          f"(at {e['loss_factor_error_at_hz']:.3g} Hz)")
+    lo, hi = e["magnitude_vs_constant"]
+    print(f"  its magnitude against the constant |K (1 + i eta)|: {100 * lo:+.1f} % to {100 * hi:+.1f} % "
+          f"over the band (Kramers-Kronig: a loss eta K held over the band makes the storage rise by "
+          f"about (2 eta / pi) ln(f2/f1) = {rubber.causal_storage_rise(eta):.3f} K across it)")
 
 
 def plot_fit(path: str, etas=ETAS) -> None:
     from studies.tradeoffs.common import pyplot
     plt = pyplot()
+    f_ref = _anchor_hz()
     f = np.logspace(-1, math.log10(2000), 600)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for eta, color in zip(etas, ("C0", "C1", "C2", "C3")):
-        k = rubber.fit(eta).stiffness(f)
-        a1.semilogx(f, k.real, color=color, label=f"ladder, eta {eta:g}")
+        k = rubber.hanger_ladder(eta, f_ref).stiffness(f)
+        kc = rubber.constant_loss(eta, f, f_ref)
+        a1.loglog(f, k.real, color=color, label=f"ladder, eta {eta:g}")
+        a1.loglog(f, kc.real, color=color, ls="--", lw=0.8)
         a2.semilogx(f, k.imag / k.real, color=color, label=f"ladder, eta {eta:g}")
         a2.axhline(eta, color=color, ls=":", lw=0.8)
     a1.axhline(1.0, color="k", ls=":", lw=0.8, label="K (1 + i eta): storage K")
+    a1.axvline(f_ref, color="k", lw=0.6, ls="-.", label=f"anchor {f_ref:.3g} Hz")
+    a1.plot([], [], color="k", ls="--", lw=0.8, label="causal constant-loss rubber")
     for ax in (a1, a2):
         ax.axvspan(*rubber.FIT_BAND_HZ, color="0.9", zorder=0)
         ax.set_xlabel("frequency [Hz]")
@@ -85,8 +103,8 @@ def plot_fit(path: str, etas=ETAS) -> None:
         ax.legend(fontsize=7)
     a1.set_ylabel("storage stiffness / K")
     a2.set_ylabel("loss factor (dotted: eta)")
-    fig.suptitle("Passive Maxwell ladders fitted to K (1 + i eta) over 1-500 Hz (shaded); "
-                 "Kramers-Kronig: no causal model holds both flat", fontsize=10)
+    fig.suptitle("Passive Maxwell ladders fitted to the causal constant-loss rubber over 1-500 Hz "
+                 "(shaded), storage K at the pitch frequency", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -113,6 +131,7 @@ def engine_table(tracks=("rigid", "ballasted"), duration: float = 4.0, seed: int
         for track in tracks:
             hyst, visc = design_scenarios(track, duration)
             m_exact = spectral_solve(hyst).metrics()
+            m_causal = spectral_solve(hyst, "causal").metrics()
             m_fit = spectral_solve(hyst, "fitted").metrics()
             m_visc = spectral_solve(visc).metrics()
             res = simulate(hyst, engine="newmark", progress=False)
@@ -121,10 +140,28 @@ def engine_table(tracks=("rigid", "ballasted"), duration: float = 4.0, seed: int
             for s in SIGNALS:
                 key = SPECTRAL_KEYS.get(s, s + "_rms")
                 rows.append({"track": track, "signal": s, "exact": m_exact[key],
-                             "fitted / exact": m_fit[key] / m_exact[key],
+                             "causal / exact": m_causal[key] / m_exact[key],
+                             "fitted / causal": m_fit[key] / m_causal[key],
                              "viscous / exact": m_visc[key] / m_exact[key],
-                             "newmark / paired fitted": nm[s] / paired[s]})
+                             "newmark / paired fitted": nm[s] / paired[s],
+                             "newmark / exact": nm[s] / m_exact[key]})
             bar.update(1)
+    return rows
+
+
+ANCHORS_HZ = (10.0, 15.0, 20.0, 30.0, 40.0)
+
+
+def anchor_table(anchors=ANCHORS_HZ, track: str = "rigid") -> list[dict]:
+    """The causal rubber's RMS over K (1 + i eta)'s, for storage Km at each anchor (f_Km, Hz)
+    and at the pitch frequency (the default)."""
+    hyst, _ = design_scenarios(track)
+    exact = spectral_solve(hyst).metrics()
+    rows = []
+    for f in sorted(set(anchors) | {_anchor_hz()}):
+        m = spectral_solve(hyst.replace(params=hyst.params.replace(f_Km=f)), "causal").metrics()
+        rows.append({"f_Km [Hz]": f, **{s: m[SPECTRAL_KEYS.get(s, s + "_rms")] / exact[SPECTRAL_KEYS.get(s, s + "_rms")]
+                                       for s in SIGNALS}})
     return rows
 
 
@@ -148,11 +185,16 @@ def main(argv=None) -> int:
         eng = engine_table(duration=args.duration)
         _write(os.path.join(args.out, "engines.json"), json.dumps(eng, indent=1))
         keys = ["eta", "branches", "magnitude_error", "loss_factor_error", "static_stiffness_ratio",
-                "causal_storage_rise"]
-        text = ("## The fit over 1-500 Hz\n\n" + markdown_table(rows, keys, 3)
+                "magnitude_vs_constant_min", "magnitude_vs_constant_max", "causal_storage_rise"]
+        anchors = anchor_table()
+        _write(os.path.join(args.out, "anchors.json"), json.dumps(anchors, indent=1))
+        text = (f"## The fit over 1-500 Hz (storage K at {_anchor_hz():.4g} Hz)\n\n"
+                + markdown_table(rows, keys, 3)
                 + f"\n## The eta = {ETA_DESIGN} elastomer design at {SPEED:g} km/h (RMS; forces: std)\n\n"
-                + markdown_table(eng, ["track", "signal", "exact", "fitted / exact", "viscous / exact",
-                                       "newmark / paired fitted"], 4))
+                + markdown_table(eng, ["track", "signal", "exact", "causal / exact", "fitted / causal",
+                                       "viscous / exact", "newmark / paired fitted", "newmark / exact"], 4)
+                + "\n## The anchor: the causal rubber over K (1 + i eta), rigid track\n\n"
+                + markdown_table(anchors, ["f_Km [Hz]", *SIGNALS], 4))
         _write(os.path.join(args.out, "engines.md"), text)
         print(text)
     return 0

@@ -1,6 +1,6 @@
-"""Rubber hangers (Scenario mount_model="hysteretic", mbs.physics.rubber): the Maxwell-ladder
-fit, the spectral engine's exact K (1 + i eta), the Newmark engine's ladder, and the refusals
-(docs/mounts.md)."""
+"""Rubber hangers (Scenario mount_model="hysteretic", mbs.physics.rubber): the causal rubber and
+its Maxwell-ladder fit, the spectral engine's exact K (1 + i eta), the Newmark engine's ladder,
+the reference frequency f_Km, and the refusals (docs/mounts.md)."""
 import math
 
 import numpy as np
@@ -11,8 +11,11 @@ from mbs.engines.spectral.api import paired_rms, psd, solve as spectral_solve
 from mbs.physics import mounts, rubber
 
 ETAS = (0.05, 0.1, 0.2, 0.3)
-# docs/mounts.md, the fit table: (largest magnitude error, largest loss factor error) over 1-500 Hz
-DOCUMENTED_FIT = {0.05: (0.0791, 0.172), 0.1: (0.144, 0.291), 0.2: (0.255, 0.374), 0.3: (0.343, 0.480)}
+# docs/mounts.md, the fit table: the causal rubber's magnitude against the constant |K (1 + i eta)|
+# over 1-500 Hz, storage K at the Table 1 pitch frequency (lowest, highest)
+DOCUMENTED_DEPARTURE = {0.05: (-0.0974, 0.0999), 0.1: (-0.185, 0.209), 0.2: (-0.333, 0.457),
+                        0.3: (-0.450, 0.742)}
+PITCH_HZ = 25.0726     # Table 1's motor pitch frequency on its hangers
 
 
 def _maxwell(lad, f):
@@ -25,15 +28,31 @@ def _maxwell(lad, f):
 
 
 @pytest.mark.parametrize("eta", ETAS)
-def test_the_fit_is_a_passive_ladder_with_its_documented_errors(eta):
-    lad = rubber.fit(eta)
-    assert lad.a0 >= rubber.STATIC_MIN and all(a > 0 for a in lad.a) and all(t > 0 for t in lad.tau)
+def test_the_fit_is_a_passive_ladder_of_the_causal_rubber(eta):
+    """Every element passive, a static stiffness, and within 5e-5 of the constant-loss rubber
+    (1 + i eta) (f / f_ref)^n in magnitude and loss factor over 1-500 Hz (measured 1.2-2.3e-5)."""
+    lad = rubber.hanger_ladder(eta, PITCH_HZ)
+    assert lad.a0 > 0 and all(a > 0 for a in lad.a) and all(t > 0 for t in lad.tau)
     f = np.logspace(0, math.log10(500), 50)
     np.testing.assert_allclose(lad.stiffness(f), _maxwell(lad, f), rtol=1e-12)
-    e = rubber.fit_errors(lad)
-    mag, loss = DOCUMENTED_FIT[eta]
-    assert e["magnitude_error"] == pytest.approx(mag, abs=0.002)
-    assert e["loss_factor_error"] == pytest.approx(loss, abs=0.003)
+    assert lad.stiffness(PITCH_HZ).real == pytest.approx(1.0, rel=1e-12)    # Km at the anchor
+    e = rubber.fit_errors(rubber.fit(eta), PITCH_HZ)
+    assert e["magnitude_error"] < 5e-5 and e["loss_factor_error"] < 5e-5
+    lo, hi = DOCUMENTED_DEPARTURE[eta]
+    assert e["magnitude_vs_constant"] == pytest.approx([lo, hi], abs=0.002)
+
+
+def test_the_causal_rubber_is_the_constant_loss_element():
+    """K_c = (1 + i eta)(f / f_ref)^n with tan(n pi / 2) = eta: its phase is arctan(eta) at
+    every frequency, it is K (1 + i eta) at f_ref, and its magnitude is a power of frequency."""
+    f = np.array([0.5, 3.0, 25.0, 78.0, 400.0])
+    for eta in ETAS:
+        k = rubber.constant_loss(eta, f, 25.0)
+        np.testing.assert_allclose(k.imag / k.real, eta, rtol=1e-12)
+        assert k[2] == pytest.approx(1 + 1j * eta, rel=1e-12)
+        n = np.diff(np.log(np.abs(k))) / np.diff(np.log(f))
+        np.testing.assert_allclose(n, 2 / math.pi * math.atan(eta), rtol=1e-12)
+        assert math.tan(math.pi / 2 * rubber.exponent(eta)) == pytest.approx(eta, rel=1e-12)
 
 
 @pytest.mark.parametrize("eta", ETAS)
@@ -113,18 +132,49 @@ def test_newmark_ladder_matches_the_fitted_ladder_in_the_frequency_domain():
     assert abs(predicted - 1) > 0.02        # the two hangers do differ
 
 
-def test_exact_and_fitted_and_viscous_differ_as_documented():
-    """docs/mounts.md: on the rigid track the fitted ladder gives the eta = 0.3 design 1.29 x the
-    exact motor pitch and 1.17 x its Km1 force (the viscous stand-in 1.18 x and 1.14 x): the
-    ladder's fit error, not the engines."""
+def test_exact_causal_fitted_and_viscous_differ_as_documented():
+    """docs/mounts.md, rigid track, the eta = 0.3 design: the ladder is the causal rubber
+    (responses within 1e-4); the causal rubber gives 1.126 x K (1 + i eta)'s motor pitch and
+    1.047 x its Km1 force (the viscous stand-in 1.182 x and 1.142 x); without the unbalance (the
+    track-excited response) the causal rubber is within 3 % of K (1 + i eta) on the motor, the
+    frame and both hanger forces: the difference is the rubber's stiffening between the pitch
+    frequency and the 78 Hz unbalance line."""
+    keys = ("motor1_z_acc_rms", "motor1_pitch_acc_rms", "frame1_z_acc_rms", "motor1_km1_force_std",
+            "motor1_km2_force_std")
     hyst, visc = _hysteretic(0.3, "rigid")
     ex = spectral_solve(hyst).metrics()
+    ca = spectral_solve(hyst, "causal").metrics()
     ft = spectral_solve(hyst, "fitted").metrics()
     vi = spectral_solve(visc).metrics()
-    assert ft["motor1_pitch_acc_rms"] / ex["motor1_pitch_acc_rms"] == pytest.approx(1.294, abs=0.005)
-    assert ft["motor1_km1_force_std"] / ex["motor1_km1_force_std"] == pytest.approx(1.166, abs=0.005)
+    for k in keys:
+        assert ft[k] == pytest.approx(ca[k], rel=1e-4), k
+    assert ca["motor1_pitch_acc_rms"] / ex["motor1_pitch_acc_rms"] == pytest.approx(1.126, abs=0.003)
+    assert ca["motor1_km1_force_std"] / ex["motor1_km1_force_std"] == pytest.approx(1.047, abs=0.003)
     assert vi["motor1_pitch_acc_rms"] / ex["motor1_pitch_acc_rms"] == pytest.approx(1.182, abs=0.005)
     assert vi["motor1_km1_force_std"] / ex["motor1_km1_force_std"] == pytest.approx(1.142, abs=0.005)
+    still = hyst.replace(params=hyst.params.replace(e=0.0))
+    ex0, ft0 = spectral_solve(still).metrics(), spectral_solve(still, "fitted").metrics()
+    for k in keys:
+        assert ft0[k] == pytest.approx(ex0[k], rel=0.03), k
+
+
+def test_the_reference_frequency_anchors_the_rubber():
+    """f_Km moves where the storage stiffness is Km: the ladder follows it on every engine, a
+    higher anchor makes the rubber softer below it, and it is refused out of range or unused."""
+    hyst, _ = _hysteretic(0.3, "rigid")
+    at40 = hyst.replace(params=hyst.params.replace(f_Km=40.0))
+    a, b = spectral_solve(hyst, "fitted").metrics(), spectral_solve(at40, "fitted").metrics()
+    assert b["motor1_pitch_acc_rms"] == pytest.approx(spectral_solve(at40, "causal").metrics()["motor1_pitch_acc_rms"], rel=1e-4)
+    assert b["motor1_pitch_acc_rms"] < 0.97 * a["motor1_pitch_acc_rms"]
+    assert mounts.rubber_reference_hz(hyst.params) == pytest.approx(PITCH_HZ, rel=1e-5)
+    with pytest.raises(ParameterError, match="f_Km.*mount_model='hysteretic' only"):
+        Scenario(params=Parameters().replace(f_Km=30.0))
+    with pytest.raises(ParameterError, match=r"f_Km.*\[1, 500\] Hz"):
+        Scenario(params=hyst.params.replace(f_Km=0.5), mount_model="hysteretic")
+    # an elastomer design mapped at a fixed reference carries it to the rubber
+    over, record = mounts.to_parameters("elastomer", {"Km1": 1e6, "Km2": 1e6, "eta1": 0.3, "eta2": 0.3},
+                                        Parameters(), 12.0, mount_model="hysteretic")
+    assert over["f_Km"] == 12.0 and record["reference_hz"] == 12.0
 
 
 def test_refusals():

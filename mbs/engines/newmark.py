@@ -177,7 +177,8 @@ def _empty_inverse() -> TrackInverse:
 
 class _Ladders:
     """The rubber hangers of a model (mount_model "hysteretic"; none otherwise): each hanger
-    connector (Km_i, eta_i) as its fitted Maxwell ladder (mbs.physics.rubber), an elastic spring
+    connector (Km_i, eta_i) as its fitted Maxwell ladder anchored at the rubber's reference
+    frequency (mbs.physics.rubber.hanger_ladder, mounts.rubber_reference_hz), an elastic spring
     a0 Km_i and branches a_j Km_i, tau_j. The vehicle's K holds Km_i: K_el takes (1 - a0) Km_i
     off, and the constant force (K_el - K) q0 keeps the initial static equilibrium q0 (the
     branches carry no static load). Per step of h, branch j's exact recursion for an elongation
@@ -185,13 +186,14 @@ class _Ladders:
     (1 - E) / h: |E| < 1, unconditionally stable, and g is its tangent d f_{n+1} / d e_{n+1}."""
 
     def __init__(self, model: CoupledModel, h: float):
-        from ..physics import rubber
+        from ..physics import mounts, rubber
         sc, veh = model.scenario, model.vehicle
         nv = veh.n
         hangers = ([con for con in veh.connectors if con.kind in ("km1", "km2")]
                    if sc.mount_model == "hysteretic" else [])
         self.names = [f"motor{con.index}_{con.kind}_force" for con in hangers]
-        ladders = [rubber.fit(getattr(sc.params, "eta1" if con.kind == "km1" else "eta2"))
+        f_ref = float(mounts.rubber_reference_hz(sc.params)) if hangers else 0.0
+        ladders = [rubber.hanger_ladder(getattr(sc.params, "eta1" if con.kind == "km1" else "eta2"), f_ref)
                    for con in hangers]
         nb = max((len(lad.a) for lad in ladders), default=0)
         self.Wh = np.zeros((len(hangers), nv))

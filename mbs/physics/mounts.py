@@ -30,8 +30,8 @@ here, once, to the Km1, Km2, Cm1, Cm2 every engine uses.
     0.05-0.3, highly damped elastomers about 1.
     With ``mount_model="hysteretic"`` (a Scenario field, mbs.physics.rubber) the loss factors
     reach the engines as what they are, the hangers' eta1, eta2: the spectral engine takes
-    K (1 + i eta) exactly, the time-domain engines a fitted Maxwell ladder; Cm1 = Cm2 = 0 and
-    no reference frequency is needed.
+    K (1 + i eta) exactly, the time-domain engines the causal rubber whose storage stiffness is
+    Km at the same reference frequency (mbs.physics.rubber; the parameter f_Km); Cm1 = Cm2 = 0.
 ``hydraulic``
     the elastomer mount plus a hydraulic damper of free coefficient Ch1, Ch2 (N s/m) in
     parallel: Cm_i = eta_i Km_i / omega_ref + Ch_i (hysteretic: Cm_i = Ch_i beside the rubber's
@@ -109,6 +109,17 @@ def reference_hz(Km1, Km2, Mm: float, Jm: float, L1: float, L2: float, reference
     return (f.clip(lo, hi) if hasattr(f, "clip") else min(max(f, lo), hi)), clamped
 
 
+def rubber_reference_hz(p, Km1=None, Km2=None):
+    """The frequency (Hz) at which the hysteretic hangers' Km1, Km2 are the rubber's storage
+    stiffness: ``p.f_Km``, or with f_Km = 0 the motor's pitch frequency on its hangers (clamped to
+    REFERENCE_RANGE_HZ); ``Km1``, ``Km2`` (numbers or arrays) for designs that override p's."""
+    Km1 = p.Km1 if Km1 is None else Km1
+    Km2 = p.Km2 if Km2 is None else Km2
+    if p.f_Km > 0.0:
+        return p.f_Km + 0.0 * (Km1 + Km2)
+    return reference_hz(Km1, Km2, p.Mm, p.Jm, p.L1, p.L2)[0]
+
+
 def damping(mount: str, Km1, Km2, eta1, eta2, Ch1, Ch2, Mm, Jm, L1, L2, reference=DEFAULT_REFERENCE):
     """(Cm1, Cm2, f_ref Hz, clamped) of an elastomer or hydraulic mount (numbers or arrays)."""
     check_loss_factor("eta1", eta1)
@@ -160,12 +171,18 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
     if mount_model == "hysteretic":
         check_loss_factor("eta1", eta1)
         check_loss_factor("eta2", eta2)
+        # the rubber's storage stiffness is Km at the viscous mapping's reference frequency:
+        # the two stand-ins then agree there, exactly
+        f, clamped = reference_hz(Km1, Km2, Mm, Jm, L1, L2, reference)
         record = {"technology": mount, "mount_model": "hysteretic", "eta1": eta1, "eta2": eta2,
+                  "reference": reference, "reference_hz": float(f), "reference_clamped": bool(clamped),
                   "Cm1": Ch1 if mount == "hydraulic" else 0.0, "Cm2": Ch2 if mount == "hydraulic" else 0.0}
         if mount == "hydraulic":
             record.update(Ch1=Ch1, Ch2=Ch2)
         return {**rest, "Km1": Km1, "Km2": Km2, "Cm1": record["Cm1"], "Cm2": record["Cm2"],
-                "eta1": eta1, "eta2": eta2}, record
+                "eta1": eta1, "eta2": eta2,
+                # the pitch reference is the engines' own default (f_Km = 0), computed per design
+                "f_Km": 0.0 if reference == "pitch" else float(f)}, record
     c1, c2, f, clamped = damping(mount, Km1, Km2, eta1, eta2, Ch1, Ch2, Mm, Jm, L1, L2, reference)
     record = {"technology": mount, "reference": reference, "reference_hz": float(f),
               "reference_clamped": bool(clamped), "eta1": eta1, "eta2": eta2,

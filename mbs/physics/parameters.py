@@ -34,6 +34,7 @@ _KINDS = {
     "rigidity": (0.0, False),
     "ratio": (0.0, True),
     "flux density": (0.0, True),
+    "frequency": (0.0, True),
     "flag": None,           # a yes/no field (bool): True/False, or 1/0 from --set
 }
 
@@ -148,6 +149,12 @@ class Parameters:
     eta2: float = _p(0.0, "-", "ratio", "loss factor of the motor suspension rubber at the "
                      "crossbeam (mount_model hysteretic only)",
                convention=PER_MOTOR, source="none in Table 1 (viscous hangers)")
+    f_Km: float = _p(0.0, "Hz", "frequency", "frequency at which Km1, Km2 are the hanger rubber's "
+                    "storage stiffness (mount_model hysteretic only: a causal rubber's stiffness "
+                    "rises with frequency, mbs.physics.rubber); 0: the motor's pitch frequency on "
+                    "its hangers, the elastomer's viscous reference (mbs.physics.mounts)",
+               convention=PER_MOTOR, source="none in Table 1 (viscous hangers); a rubber "
+                    "maker's dynamic stiffness is stated at a frequency")
     Kmb: float = _p(1.0e4, "N/m", "stiffness", "motor bearing (stator-rotor) equivalent stiffness",
                convention=PER_MOTOR, source=TABLE_1)
     Lc: float = _p(9.0, "m", "length", "half distance between bogie centres",

@@ -188,8 +188,13 @@ class Scenario:
                     f"{', '.join(given)} (hanger loss factor) acts with mount_model='hysteretic' "
                     f"only; the viscous hangers would ignore it (give mount_model='hysteretic', or "
                     f"map the loss factor to Cm with mount='elastomer', mbs.physics.mounts)")
+            if self.params.f_Km != 0.0:
+                raise ParameterError(
+                    f"f_Km = {self.params.f_Km!r} Hz (the rubber's reference frequency) acts with "
+                    f"mount_model='hysteretic' only; the viscous hangers would ignore it")
         for k, v in etas.items():
             rubber.check_loss_factor(k, v)
+        rubber.check_reference_hz("f_Km", self.params.f_Km)
 
     def _check_profile(self):
         """A measured profile (mbs.excitation.measured): read, placed, checked against the run; filtered to
@@ -322,6 +327,7 @@ class Scenario:
     # suspension a design search varies
     PARAMS_UNCHECKED = frozenset({"Km1", "Km2", "Cm1", "Cm2"})
     LOSS_FACTORS = frozenset({"eta1", "eta2"})  # unchecked too with mount_model="hysteretic"
+    RUBBER = LOSS_FACTORS | {"f_Km"}
 
     def with_params(self, params: "Parameters", changed) -> "Scenario":
         """This scenario on ``params``, which differ from its own only in the symbols
@@ -330,11 +336,12 @@ class Scenario:
         validated rebuild, as replace(params=params)."""
         import copy
         import dataclasses
-        unchecked = self.PARAMS_UNCHECKED | (self.LOSS_FACTORS if self.mount_model == "hysteretic"
+        unchecked = self.PARAMS_UNCHECKED | (self.RUBBER if self.mount_model == "hysteretic"
                                              else frozenset())
         if (self.motor_rotor != "separate" and isinstance(params, Parameters)
                 and unchecked.issuperset(changed)
-                and all(0.0 <= getattr(params, k) <= 1.0 for k in self.LOSS_FACTORS & set(changed))):
+                and all(0.0 <= getattr(params, k) <= 1.0 for k in self.LOSS_FACTORS & set(changed))
+                and ("f_Km" not in changed or rubber.reference_ok(params.f_Km))):
             check_support(params, self.motor)      # Km1 = 0 or Km2 = 0: an unsupported motor
             new = copy.copy(self)
             object.__setattr__(new, "params", params)

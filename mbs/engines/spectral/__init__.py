@@ -71,9 +71,10 @@ class SpectralEngine(EngineBase):
 
     options = (
         Option("hysteretic", default="exact", choices=HYSTERETIC_OPTIONS, cli="--hysteretic",
-               metavar="exact|fitted",
+               metavar="|".join(HYSTERETIC_OPTIONS),
                help="with --mount-model hysteretic: the hangers' K (1 + i eta) exactly (default), "
-                    "or the time-domain engines' fitted Maxwell ladder (mbs.physics.rubber)"),
+                    "the causal rubber of the same loss factor (storage Km at f_Km, rising with "
+                    "frequency), or the time-domain engines' Maxwell ladder of it (mbs.physics.rubber)"),
     )
 
     def run(self, scenario, progress: bool | None = None, hysteretic: str = "exact"):

@@ -74,8 +74,8 @@ def paired_signals(sc: Scenario, seed: int, names=None, warp: bool = False,
 
 def solve(sc: Scenario, hysteretic: str = "exact") -> SpectralResult:
     """One scenario on the spectral engine (the design is sc.params; ``hysteretic``: the rubber
-    hangers' model with mount_model "hysteretic", "exact" K (1 + i eta) or the time-domain
-    engines' "fitted" Maxwell ladder)."""
+    hangers' model with mount_model "hysteretic", "exact" K (1 + i eta), the "causal" rubber
+    or the time-domain engines' "fitted" Maxwell ladder of it, mbs.physics.rubber)."""
     start = time.perf_counter()
     lin, values = _design_split(sc)
     nodes, weights, spectra, lines, rec, (w_poly, poly) = solve_batch(sc, values, LINEAR_SYMBOLS, lin,

@@ -246,13 +246,14 @@ def _check_designs(Kp: np.ndarray, values: np.ndarray, symbols: tuple, p) -> Non
                           "too many orders of magnitude for the spectral engine", bad)
 
 
-HYSTERETIC_OPTIONS = ("exact", "fitted")
+HYSTERETIC_OPTIONS = ("exact", "causal", "fitted")
 
 
 class _Rubber:
     """Rubber hangers (mount_model "hysteretic") of a stack of designs: hanger i's stiffness is
-    Km_i g_i(w), g_i = 1 + i eta_i ("exact") or the Maxwell ladder of eta_i ("fitted",
-    mbs.physics.rubber), where the vehicle's K holds Km_i: the dynamic stiffness gains
+    Km_i g_i(w), g_i = 1 + i eta_i ("exact"), the causal constant-loss rubber of eta_i anchored
+    at the reference frequency ("causal") or its Maxwell ladder, the time-domain engines' model
+    ("fitted"; mbs.physics.rubber), where the vehicle's K holds Km_i: the dynamic stiffness gains
     sum_i Km_i (g_i(w) - 1) P_i, P_i the hangers' stiffness pattern (dK / dKm_i)."""
 
     def __init__(self, sc: Scenario, values: np.ndarray, symbols: tuple, lin: LinearVehicle,
@@ -271,17 +272,19 @@ class _Rubber:
         rest = p.replace(**{s: 0.0 for s in LINEAR_SYMBOLS})
         pattern = _linear_cached(rest, sc.motor, ("Km1", "Km2"), sc.bending_modes, sc.motor_rotor)
         self.P = {1: pattern.dK[0], 2: pattern.dK[1]}
-        f_ref, _ = mounts.reference_hz(self.Km[1], self.Km[2], p.Mm, p.Jm, p.L1, p.L2)
-        w_ref = 2 * np.pi * np.asarray(f_ref, dtype=float)
+        self.f_ref = np.asarray(mounts.rubber_reference_hz(p, self.Km[1], self.Km[2]), dtype=float)
+        w_ref = 2 * np.pi * self.f_ref
         self.C_equivalent = sum((self.eta[i] * self.Km[i] / w_ref)[:, None, None] * self.P[i]
                                 for i in (1, 2))
-        self.ladders = ({i: [rubber.fit(float(e)) for e in self.eta[i]] for i in (1, 2)}
-                        if kind == "fitted" else None)
+        self.ladders = ({i: [rubber.hanger_ladder(float(e), float(f)) for e, f in zip(self.eta[i], self.f_ref)]
+                         for i in (1, 2)} if kind == "fitted" else None)
 
     def g(self, i: int, w: np.ndarray) -> np.ndarray:
         """g_i at w (n_d, m) rad/s: the hanger's stiffness over Km_i."""
         if self.kind == "exact":
             return np.broadcast_to(1.0 + 1j * self.eta[i][:, None], w.shape)
+        if self.kind == "causal":
+            return rubber.constant_loss(self.eta[i][:, None], w / (2 * np.pi), self.f_ref[:, None])
         return np.array([lad.stiffness_at(w[d]) for d, lad in enumerate(self.ladders[i])])
 
     def correction(self, w: np.ndarray) -> np.ndarray:
@@ -306,8 +309,9 @@ class LinearSystem:
         """``outputs``: output names to compute (default all; the wheel forces always come out
         of the wheel interface): a design search that needs three of them runs ~1.5x faster.
         ``hysteretic`` (with sc.mount_model "hysteretic"): "exact", the hangers' K (1 + i eta)
-        at every frequency, or "fitted", the time-domain engines' Maxwell ladder
-        (mbs.physics.rubber) in the frequency domain, exactly."""
+        at every frequency; "causal", the causal constant-loss rubber of the same loss factor
+        whose storage stiffness is Km at the reference frequency; or "fitted", the time-domain
+        engines' Maxwell ladder of it (mbs.physics.rubber) in the frequency domain, exactly."""
         p = sc.params
         _check_stationary(sc)
         self.sc = sc
