@@ -6,7 +6,7 @@ wraps (the conditions as a Scenario template, evaluate, the Table 1 baselines), 
 the objective and constraints; envs.motor_suspension_control the per-step control env of the
 hanger dampers (its vector env, the registered vector entry point, in
 envs.motor_suspension_control_vec; envs.sb3_adapter wraps it for stable-baselines3),
-envs.controllers its classical controllers.
+envs.controllers its classical controllers (envs.motor_lqr the clipped LQR's design model).
 """
 from .evaluation import (Conditions, DesignConditions, Evaluation, evaluate, evaluate_over_speeds,
                          make_objective, on_bound)

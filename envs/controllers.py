@@ -17,7 +17,8 @@ on the frame -c ds/dt.
 * ``Hybrid(alpha)``: c = c_min + (c_max - c_min) (alpha [skyhook on] + (1 - alpha)
   [groundhook on]).
 * ``ClippedLQR(rho)``: an LQR force law per motor on the env's own cost, clipped to what the
-  semi-active damper can give (the design model in its docstring).
+  semi-active damper can give; its design model is cut from the linear vehicle
+  (``envs.motor_lqr``).
 
 The absolute velocities come from the observed accelerations (motor bounce and pitch, frame
 at the hanger) integrated with a leak of time constant ``leak_s`` (default 0.5 s: a high-pass
@@ -32,6 +33,8 @@ import numpy as np
 
 from mbs.engines.newmark_stepper import HANGERS, N_DAMPERS
 from mbs.physics.vehicle import WHEEL_SIDE
+
+from .motor_lqr import lqr_gains, motor_models
 
 
 def hanger_offsets(params) -> np.ndarray:
@@ -148,17 +151,14 @@ class ClippedLQR(Controller):
     """Clipped-optimal control: an LQR force law per motor, realised by the semi-active damper
     where it can (c = u / (ds/dt) clipped to [c_min, c_max] when u ds/dt > 0, else c_min).
 
-    The design model is each motor on its two hangers, the frame's hanger-point velocities
-    the disturbance: states x = (s1, s2, zm_dot, bm_dot) (the strokes, the motor's absolute
-    bounce and pitch velocities), inputs u = the two hanger forces on top of the springs,
-
-        ds/dt = w - G v,   M v_dot = G^T (K s + u),   G = [[1, -x1], [1, -x2]]
-
-    (x_h: the hanger's motor point ahead of the motor's centre, K = diag(Km1, Km2), M =
-    diag(Mm, Jm); the weak bearing Kmb and the frame's feedback are left out). The cost is the
-    env's: the motor's bounce and pitch accelerations, each over its passive Table 1 mean square
-    (``env.normalisation``), plus ``rho`` u^2 / (Mm g)^2 per force. The velocities are the
-    integrated accelerations of ``Controller``.
+    The design model is each motor's equations cut from the linear vehicle of the episode's
+    parameters (``envs.motor_lqr``): states x = (s1, s2, zm_dot, bm_dot) (the strokes, the
+    motor's absolute bounce and pitch velocities), inputs u = the two hanger damper forces,
+    the rest of the vehicle a disturbance. The cost is the env's: the motor's bounce and pitch
+    accelerations, each weighted as in the env and over its passive Table 1 mean square
+    (``env.normalisation``), plus ``rho`` u^2 / (Mm g)^2 per force. The strokes are observed;
+    the velocities are the integrated accelerations of ``Controller``, the motor's from its two
+    hanger points'.
     """
 
     def __init__(self, rho: float = 1e-3, leak_s: float = 0.5):
@@ -167,47 +167,24 @@ class ClippedLQR(Controller):
 
     def reset(self, env) -> None:
         super().reset(env)
-        import scipy.linalg
-        p = env.params
-        n = env.normalisation
-        self.gains = []
-        for i in range(4):
-            x1, x2 = self.x[2 * i], self.x[2 * i + 1]
-            G = np.array([[1.0, -x1], [1.0, -x2]])
-            K = np.diag([p.Km1, p.Km2])
-            Minv = np.diag([1.0 / p.Mm, 1.0 / p.Jm])
-            A = np.zeros((4, 4))
-            A[:2, 2:] = -G
-            A[2:, :2] = Minv @ G.T @ K
-            B = np.zeros((4, 2))
-            B[2:] = Minv @ G.T
-            W = np.diag([1.0 / math.sqrt(n["motor_z"]), 1.0 / math.sqrt(n["motor_pitch"])])
-            C = W @ Minv @ G.T @ K @ np.eye(2, 4)          # y = W v_dot
-            D = W @ Minv @ G.T
-            Q = C.T @ C
-            R = D.T @ D + self.rho * np.eye(2) / (p.Mm * 9.81) ** 2
-            N = C.T @ D
-            P = scipy.linalg.solve_continuous_are(A, B, Q, R, s=N)
-            self.gains.append(np.linalg.solve(R, B.T @ P + N.T))     # u = -gain x
-        self.gains = np.array(self.gains)                             # (4, 2, 4)
+        sc = env.scenario
+        models = motor_models(env.params, sc.bending_modes, sc.motor_rotor)
+        self.gains = lqr_gains(models, env.normalisation, env.weights, self.rho)   # (4, 2, 4)
+        # u = -(g_s s + g_v v_points) over the 8 dampers: the strokes' and the hanger points'
+        # velocities' gains, block diagonal per motor
+        self.g_s = np.zeros((N_DAMPERS, N_DAMPERS))
+        self.g_v = np.zeros((N_DAMPERS, N_DAMPERS))
+        for i, (mod, g) in enumerate(zip(models, self.gains)):
+            b = slice(2 * i, 2 * i + 2)
+            self.g_s[b, b] = g[:, :2]
+            self.g_v[b, b] = g[:, 2:] @ mod.from_points
 
     def __call__(self, obs):
         obs = np.asarray(obs, dtype=float)
         v_m, _, sd = self.velocities(obs)
-        s = obs[16:24]
-        # the motor's absolute velocities from its two hanger points' (v_m = zm_dot - x bm_dot)
-        c = np.empty(N_DAMPERS)
-        for i in range(4):
-            x1, x2 = self.x[2 * i], self.x[2 * i + 1]
-            v1, v2 = v_m[2 * i], v_m[2 * i + 1]
-            bdot = (v1 - v2) / (x2 - x1)
-            zdot = v1 + x1 * bdot
-            state = np.array([s[2 * i], s[2 * i + 1], zdot, bdot])
-            u = -self.gains[i] @ state
-            for j in range(2):
-                h = 2 * i + j
-                if u[j] * sd[h] > 0:
-                    c[h] = min(max(u[j] / sd[h], self.c_min), self.c_max)
-                else:
-                    c[h] = self.c_min
+        u = -(self.g_s @ obs[16:24] + self.g_v @ v_m)
+        can = u * sd > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = np.where(can, np.clip(u / np.where(can, sd, 1.0), self.c_min, self.c_max),
+                         self.c_min)
         return self.action(c)
