@@ -32,16 +32,17 @@ import math
 import numpy as np
 
 from mbs.engines.newmark_stepper import HANGERS, N_DAMPERS
-from mbs.physics.vehicle import WHEEL_SIDE
+from mbs.physics.vehicle import connectors
 
 from .motor_lqr import lqr_gains, motor_models
 
 
 def hanger_offsets(params) -> np.ndarray:
-    """(8,) each damper's motor point ahead of its motor's centre (m), HANGERS order: the end
-    beam hanger at s L1, the crossbeam one at -s L2 (s = +1 motors 1, 3; -1 motors 2, 4)."""
-    return np.array([WHEEL_SIDE[i - 1] * (params.L1 if h == "km1" else -params.L2)
-                     for i, h in HANGERS])
+    """(8,) each damper's motor point ahead of its motor's centre (m), HANGERS order: the motor
+    end of the vehicle's hanger connectors (the end beam hanger's at s L1, the crossbeam one's
+    at -s L2; s = +1 motors 1, 3; -1 motors 2, 4)."""
+    ends = {(c.kind, c.index): c.ends[1] for c in connectors(params)}
+    return np.array([ends[(h, i)][1] for i, h in HANGERS])
 
 
 class Controller:

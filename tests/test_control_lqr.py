@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers the envs)
-from envs.controllers import ClippedLQR, hanger_offsets, run_episode
+from envs.controllers import ClippedLQR, run_episode
 from envs.motor_lqr import lqr_gains, motor_models
 from mbs import Parameters
 from mbs.physics.vehicle import build_vehicle
@@ -113,10 +113,10 @@ def test_clipped_lqr_in_the_env_follows_its_parameters():
     assert np.array_equal(ctl.gains, want)
     other = lqr_gains(motor_models(p), u.normalisation, u.weights, 1.0)
     assert np.abs(ctl.gains - other).max() > 0.1 * np.abs(other).max()
-    x = hanger_offsets(stiff)
     zb = np.array([0.3, -1.7])
     for i, mod in enumerate(motor_models(stiff)):
-        points = zb[0] - x[2 * i:2 * i + 2] * zb[1]
+        s = (1, -1, 1, -1)[i]                  # hand_model's geometry
+        points = zb[0] - np.array([s * stiff.L1, -s * stiff.L2]) * zb[1]
         assert np.allclose(mod.from_points @ points, zb, rtol=1e-12, atol=0)
     r = run_episode(env, ctl, seed=3)
     assert r["cost"] < 1.0
