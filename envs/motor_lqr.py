@@ -18,9 +18,9 @@ the controller measures or integrates) q_m = W_m^-1 (s - W_r q_r), so
     A = [[0, W_m], [-M_mm^-1 K_mm W_m^-1, -M_mm^-1 C_mm]],   B = [[0], [-M_mm^-1 W_m^T]].
 
 This is exact: the rest of the vehicle (frame, wheelset, car body) enters only through the
-disturbance d, which the LQR's gains do not depend on. What the design leaves out is the
-motor's feedback on the frame. The bearing Kmb is in K_mm; the part of its force that depends on the
-wheelset rather than on the strokes is in E.
+disturbance d. The LQR takes d as exogenous (its gains do not depend on it), so what the
+design leaves out is the motor's feedback on the frame through d. The bearing Kmb is in K_mm;
+the part of its force that depends on the wheelset rather than on the strokes is in E.
 """
 from __future__ import annotations
 
