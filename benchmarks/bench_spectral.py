@@ -65,7 +65,7 @@ def main(argv=None):
 
     cond = conditions_of(engine="spectral")
     designs = random_designs(100000)
-    evaluate({}, conditions=cond)                        # baseline, receptance, JIT
+    evaluate(cond.base_design(), conditions=cond)        # baseline, receptance, JIT
     it = iter(range(10**9))
 
     def one():

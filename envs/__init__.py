@@ -8,8 +8,8 @@ hanger dampers (its vector env, the registered vector entry point, in
 envs.motor_suspension_control_vec; envs.sb3_adapter wraps it for stable-baselines3),
 envs.controllers its classical controllers.
 """
-from .evaluation import (Conditions, DesignConditions, Evaluation, evaluate, evaluate_over_speeds,
-                         make_objective, on_bound)
+from .evaluation import (Conditions, DesignConditions, Evaluation, base_design, evaluate,
+                         evaluate_over_speeds, make_objective, on_bound)
 from .motor_suspension import MotorSuspensionEnv, register
 from .objective import Objective
 from .motor_suspension_control import MotorSuspensionControlEnv
@@ -18,6 +18,6 @@ from .motor_suspension_control import register as _register_control
 register()
 _register_control()
 
-__all__ = ["MotorSuspensionEnv", "evaluate", "evaluate_over_speeds", "Conditions",
+__all__ = ["MotorSuspensionEnv", "evaluate", "evaluate_over_speeds", "base_design", "Conditions",
            "DesignConditions", "Evaluation", "Objective", "make_objective", "on_bound",
            "MotorSuspensionControlEnv"]

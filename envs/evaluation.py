@@ -145,8 +145,17 @@ class Conditions:
         return _REPLACED.get(key, lambda: dataclasses.replace(
             self, template=self.template.replace(**changes)))
 
+    def base_design(self) -> dict:
+        """The base vehicle's design in this design space's variables, every one of them
+        (mbs.physics.mounts.base_design: the template's Km1, Km2 and viscous Cm1, Cm2; loss
+        factors mounts.RUBBER_ETA and no hydraulic damper). ``evaluate(conditions.base_design(),
+        conditions=conditions)`` is the base design's evaluation; ``{**conditions.base_design(),
+        "Km1": 2e6}`` changes one variable."""
+        return mounts.base_design(self.mount, self.template.params)
+
     def mount_parameters(self, design: dict) -> tuple[dict, dict]:
-        """(parameter overrides, the mount's record) of a design in this design space's variables."""
+        """(parameter overrides, the mount's record) of a design in this design space's variables
+        (all of them: a design that lacks one is refused, ParameterError)."""
         return mounts.to_parameters(self.mount, design, self.template.params, self.mount_reference,
                                     self.template.mount_model)
 
@@ -227,6 +236,9 @@ class ConditionFields:
     def table1(self) -> Conditions:
         return self._conditions.table1()
 
+    def base_design(self) -> dict:
+        return self._conditions.base_design()
+
     def mount_parameters(self, design: dict) -> tuple[dict, dict]:
         return self._conditions.mount_parameters(design)
 
@@ -277,6 +289,18 @@ def conditions_of(conditions=None, scenario: Scenario | None = None, **kwargs) -
                                  f"are taken")
         return Conditions(scenario, **kwargs)
     return ConditionFields(**kwargs).conditions()
+
+
+def base_design(conditions=None, scenario: Scenario | None = None, **condition_kwargs) -> dict:
+    """The base vehicle's design in the conditions' design space, every variable of it
+    (Conditions.base_design); the conditions as ``evaluate`` takes them. ``evaluate`` refuses a
+    design that lacks a variable of its space, so the base design is asked for by name::
+
+        cond = Conditions(Scenario(), engine="spectral", mount="elastomer")
+        evaluate(base_design(cond), conditions=cond)              # Table 1's stiffness, eta 0.1
+        evaluate({**base_design(cond), "eta2": 0.2}, conditions=cond)
+    """
+    return conditions_of(conditions, scenario, **condition_kwargs).base_design()
 
 
 @dataclass
@@ -332,7 +356,7 @@ def baseline_metrics(conditions, seed: int | None) -> dict:
     BASELINES_KEPT of them)."""
     cond = as_conditions(conditions).table1()
     return _BASELINES.get(baseline_key(cond, seed),
-                          lambda: simulate(cond.scenario({}, seed), engine=cond.engine,
+                          lambda: simulate(cond.base_scenario(seed), engine=cond.engine,
                                            progress=False).metrics())
 
 
@@ -359,7 +383,7 @@ def _fast_baseline(conditions: Conditions, seed: int | None, keys: tuple) -> dic
     """``keys`` of the Table 1 design by the spectral batch path (cached as baseline_metrics)."""
     cond = conditions.table1()
     return _FAST_BASELINES.get((baseline_key(cond, seed), keys),
-                               lambda: _fast_spectral_metrics(cond.scenario({}, seed), keys)[0])
+                               lambda: _fast_spectral_metrics(cond.base_scenario(seed), keys)[0])
 
 
 def sigmas_of(metrics: dict, baseline: dict) -> tuple:
@@ -455,7 +479,9 @@ def evaluate(design: dict, seed: int | None = None, weights=None, conditions=Non
              scenario: Scenario | None = None, **condition_kwargs) -> Evaluation:
     """Objective (lower is better) of a design in the conditions' design space
     (``mount``: {"Km1", "Km2", "Cm1", "Cm2"} viscous, {"Km1", "Km2", "eta1", "eta2"}
-    elastomer, + {"Ch1", "Ch2"} hydraulic; mbs.physics.mounts): by default the paper's
+    elastomer, + {"Ch1", "Ch2"} hydraulic; mbs.physics.mounts), every variable of it given (a
+    design that lacks one is refused; ``base_design(conditions)`` is the base vehicle's, to
+    evaluate or to change a variable of; other parameter symbols may be added): by default the paper's
     s1 + s2 + s3 (``weights`` scale them), or ``objective={key: weight}`` with ``constraints``
     (envs.objective; an Objective from ``make_objective`` skips the parsing). ``all_metrics``:
     every output in ``metrics`` (True), or, on the spectral engine, only what the objective and

@@ -28,8 +28,9 @@ A loss factor outside (0, 1] is refused (ParameterError), in ``bounds`` and in `
 The hydraulic damper's price is the user's: ``damper_cost`` (added to the objective per kN s/m
 of Ch1 + Ch2, default 0) and ``damper_limit`` (N s/m; a Ch above it is penalised as a violated
 constraint ``damper_Ch1``/``damper_Ch2``), or a narrower box (``bounds={"Ch1": (10, 2e4),
-...}``). ``info["design"]``, ``info["on_bound"]`` and the action map are in the design space's
-own variables; ``info["params"]`` holds the Km, Cm the engine used (with the base vehicle's
+...}``). ``info["design"]`` (the full design: the action's values and the held ones,
+``info["fixed"]``), ``info["on_bound"]`` and the action map are in the design space's own
+variables; ``info["params"]`` holds the Km, Cm the engine used (with the base vehicle's
 differences from Table 1) and ``info["mount"]`` the mapping (reference frequency, the
 elastomer's and the damper's share of Cm; ``reference_clamped`` if the design's own frequency
 lies outside 3-60 Hz, with a warning).
@@ -60,9 +61,13 @@ Num  Parameter  Default box          Unit
 ===  =========  ===================  ======
 
 The other design spaces' actions are in the table above. Which parameters are actions and
-their bounds are kwargs (``actions=("Km1",)``, ``bounds={"Km1": (2e5, 5e7)}``); the others keep
-the base vehicle's values (Table 1, a preset, the template's ``params``; a loss factor left out
-is 0.1, a hydraulic damper left out is 0). Actions outside the box are clipped and
+their bounds are kwargs (``actions=("Km1",)``, ``bounds={"Km1": (2e5, 5e7)}``; an action may
+also be another parameter symbol, such as ``"Kpz"``). Every step evaluates a full design of the
+design space: the action's values and, for the variables the actions leave out, the base
+design of the env's conditions (envs.evaluation.base_design: the base vehicle's Km1, Km2 and
+viscous Cm1, Cm2 from Table 1, a preset or the template's ``params``; loss factors 0.1; no
+hydraulic damper), held fixed, ``env.fixed`` and ``info["fixed"]`` name them with their values,
+and ``info["design"]`` is the full design evaluated. Actions outside the box are clipped and
 ``info["clipped"]`` says so; NaN or inf raises ``ValueError``.
 
 ## Observation Space
@@ -429,6 +434,9 @@ class MotorSuspensionEnv(gym.Env):
                                           condition_kwargs)
         for speed in (self.speeds if self.speeds is not None else ()):
             self.conditions.with_template(speed_kmh=float(speed))   # checks each speed now
+        # the design space's variables no action sets: the base design's, held in every step
+        # (the conditions' parameters are the same in every episode; only the speed changes)
+        self.fixed = {k: v for k, v in self.conditions.base_design().items() if k not in self.actions}
         self.objective = make_objective(objective, constraints, constraint_penalty, weights,
                                         self.conditions)
         self.all_metrics = bool(all_metrics)
@@ -450,7 +458,8 @@ class MotorSuspensionEnv(gym.Env):
 
     # --- mapping ---------------------------------------------------------------------------
     def design_of(self, action) -> tuple[dict, bool]:
-        """Physical parameters for an action (log-uniform map) and whether it was clipped."""
+        """(the full design an action encodes, whether it was clipped): the action parameters'
+        values (log-uniform map) and the held ones (``self.fixed``)."""
         raw = np.asarray(action)
         if raw.dtype.kind not in "biuf":        # complex (its imaginary part would be dropped), text
             raise ValueError(f"action must be real numbers, got dtype {raw.dtype}")
@@ -466,7 +475,7 @@ class MotorSuspensionEnv(gym.Env):
         for name, x in zip(self.actions, a):
             lo, hi = self.bounds[name]
             design[name] = float(lo * (hi / lo) ** ((x + 1.0) / 2.0))
-        return design, clipped
+        return {**design, **self.fixed}, clipped
 
     def action_of(self, design: dict) -> np.ndarray:
         """Inverse map: the action that encodes a design (values outside the bounds exceed +-1)."""
@@ -513,7 +522,8 @@ class MotorSuspensionEnv(gym.Env):
                             "and irregularity realisation.")
         self._episode_over = True
         self._last_render = (design, None)
-        info = {"design": design, "clipped": clipped, "irregularity_seed": self._irregularity_seed,
+        info = {"design": design, "fixed": dict(self.fixed), "clipped": clipped,
+                "irregularity_seed": self._irregularity_seed,
                 "speed_kmh": self._episode.speed_kmh}
         try:
             ev = evaluate(design, self._irregularity_seed, conditions=self._episode,
@@ -547,7 +557,7 @@ class MotorSuspensionEnv(gym.Env):
         from mbs.analysis.animate import SideView, _nice
         from mbs.analysis.motor_health import static_sag
         from mbs.physics.vehicle import WHEEL_SIDE, body_positions
-        design, total = self._last_render or ({}, None)
+        design, total = self._last_render or (self._episode.base_design(), None)
         p = self._episode.template.params.replace(**self._episode.mount_parameters(design)[0])
         sag = static_sag(p)
         names = list(body_positions(p))
@@ -559,7 +569,8 @@ class MotorSuspensionEnv(gym.Env):
             z[f"motor{i}"] = s1 + side * p.L1 * pitch[f"motor{i}"]
         largest = max(max(abs(v) for v in z.values()), 1e-9)
         F = _nice(0.25 / largest)
-        what = ", ".join(f"{k} {v:.3g}" for k, v in design.items()) or "the base design"
+        what = (", ".join(f"{k} {v:.3g}" for k, v in design.items()) if self._last_render
+                else "the base design")
         view = SideView(p, names)
         try:
             view.draw(z, pitch, F, None, f"{what}; objective "

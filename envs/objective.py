@@ -176,7 +176,7 @@ def available_keys(conditions) -> list[str]:
     DesignConditions), without None values: for the spectral engine those of its Table 1 result
     (milliseconds); for a time-domain engine those of a Result of zero histories of the same
     scenario (no simulation)."""
-    sc = conditions.scenario({}, 0)
+    sc = conditions.base_scenario(0)
     if conditions.engine == "spectral":
         from mbs import simulate
         m = simulate(sc, engine="spectral", progress=False).metrics()

@@ -286,14 +286,15 @@ def _add_set(p):
     p.add_argument("--set", action="append", default=[], metavar="SYMBOL=VALUE",
                    help="override a parameter by its symbol (repeatable); `mbs params` lists "
                         "the symbols with units and meanings")
-    from .physics.mounts import MOUNT_ONLY, MOUNTS
+    from .physics.mounts import BASE_VALUES, MOUNTS
     p.add_argument("--mount", choices=MOUNTS, default=None,
                    help="motor mount technology (mbs.physics.mounts): viscous (default, the "
                         "paper's Km, Cm), elastomer (Km1, Km2 with loss factors eta1, eta2: Cm "
                         "= eta Km / omega_ref) or hydraulic (elastomer plus dampers Ch1, Ch2)")
     p.add_argument("--mount-set", action="append", default=[], metavar="VAR=VALUE",
-                   help=f"a variable of the --mount ({', '.join(MOUNT_ONLY)}; default eta 0.1, "
-                        "Ch 0); repeatable")
+                   help="a variable of the --mount; defaults "
+                        + ", ".join(f"{k} {v:g}" for k, v in BASE_VALUES.items())
+                        + ", and the run says which defaults it used; repeatable")
     p.add_argument("--mount-reference", default=None, metavar="pitch|bounce|HZ",
                    help="omega_ref of the elastomer's equivalent damping: the motor's pitch "
                         "(default) or bounce frequency on its mounts, or a frequency in Hz")
@@ -352,6 +353,10 @@ def _mounted(args, loaded, overrides: dict):
     else:                               # hysteretic: the loss factors themselves
         loaded.notes.append(f"--mount {mount}: rubber hangers, eta1 {record['eta1']:g}, eta2 "
                             f"{record['eta2']:g} (--mount-model hysteretic){dampers}")
+    if record.get("defaults"):          # the mount's variables --mount-set did not give
+        loaded.notes.append(f"--mount {mount}: not given by --mount-set, so the base design's "
+                            + ", ".join(f"{k} {v:g}" for k, v in record["defaults"].items())
+                            + " (mbs.physics.mounts.BASE_VALUES)")
     for k in ("Cm1", "Cm2"):
         loaded.sources[k] = f"--mount {mount}"
     if record.get("reference_clamped"):

@@ -682,6 +682,18 @@ def base_case(args) -> dict:
     return base
 
 
+def mount_defaults(base: dict, axes) -> dict:
+    """The mount's own variables (eta1, ..., Ch2) that neither the base case nor a swept axis
+    gives: mbs.physics.mounts.apply takes the base design's for them, which the sweep states."""
+    from mbs import Parameters
+    from mbs.physics import mounts
+    if base.get("mount", "viscous") == "viscous":
+        return {}
+    given = set(base.get("params", {})) | set(axes)
+    return {k: v for k, v in mounts.base_design(base["mount"], Parameters()).items()
+            if k in mounts.MOUNT_ONLY and k not in given}
+
+
 def main(argv=None) -> int:
     ap = _parser()
     args = ap.parse_args(argv)
@@ -690,8 +702,14 @@ def main(argv=None) -> int:
                  f"{len(args.values)} --values)")
     from mbs import ParameterError
     try:
-        cases = grid(base_case(args), list(zip(args.param, args.values)))
+        base = base_case(args)
+        cases = grid(base, list(zip(args.param, args.values)))
         check_cases(cases)
+        held = mount_defaults(base, args.param)
+        if held:
+            print(f"note: --mount {base['mount']}: not given by --mount-set or --param, so the "
+                  f"base design's {', '.join(f'{k} {v:g}' for k, v in held.items())} in every "
+                  f"case (mbs.physics.mounts.BASE_VALUES)", file=sys.stderr)
         recs = run_sweep(cases, args.store, args.workers, args.dask)
     except (ParameterError, StoreError) as exc:  # bad values exit 2, as `mbs simulate`'s do
         print(f"error: {exc}", file=sys.stderr)

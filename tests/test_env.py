@@ -78,7 +78,10 @@ def test_subset_of_actions_and_bounds():
     assert env.action_space.shape == (1,)
     env.reset(seed=1)
     _, _, _, _, info = env.step(np.array([1.0], dtype=np.float32))
-    assert info["design"] == {"Km1": pytest.approx(5e7)}
+    assert info["design"]["Km1"] == pytest.approx(5e7)
+    P = Parameters()                            # the others held at the base design, and said
+    assert info["fixed"] == {"Km2": P.Km2, "Cm1": P.Cm1, "Cm2": P.Cm2}
+    assert info["design"] == {"Km1": pytest.approx(5e7), **info["fixed"]}
     assert info["params"]["Km1"] == pytest.approx(5e7)
 
 
@@ -259,7 +262,7 @@ def test_spectral_baseline_is_computed_once_for_all_realisations(monkeypatch):
     assert len(set(rewards)) == 1          # noise-free: the same design scores the same
     # the premise of the shared entry: the spectral result does not depend on the seed ...
     cond = DesignConditions(engine="spectral")
-    m = [simulate(cond.scenario({}, s), engine="spectral", progress=False).metrics() for s in (1, 2)]
+    m = [simulate(cond.base_scenario(s), engine="spectral", progress=False).metrics() for s in (1, 2)]
     assert m[0]["motor1_z_acc_rms"] == m[1]["motor1_z_acc_rms"]
     # ... and a time-domain engine keeps one baseline per realisation
     td = DesignConditions(engine="newmark")

@@ -63,4 +63,4 @@ def test_what_is_used_still_runs():
 def test_environment_refuses_a_scale_without_a_random_profile():
     from envs import DesignConditions
     with pytest.raises(ParameterError, match="^irregularity_scale: "):
-        DesignConditions(irregularity="none", irregularity_scale=2.0).scenario({}, seed=0)
+        DesignConditions(irregularity="none", irregularity_scale=2.0).base_scenario(seed=0)

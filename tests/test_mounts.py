@@ -9,6 +9,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import envs  # noqa: F401  (registers MotorSuspension-v0)
+from envs import base_design
 from envs.motor_suspension import DesignConditions, MotorSuspensionEnv, evaluate
 from mbs import Parameters, ParameterError
 from mbs.physics import mounts
@@ -75,7 +76,7 @@ def test_hydraulic_adds_its_damper_and_its_cost_and_limit():
 @pytest.mark.parametrize("eta", [0.0, -0.1, 1.2, math.nan])
 def test_loss_factors_outside_0_1_are_refused(eta):
     with pytest.raises(ParameterError, match=r"eta2.*\(0, 1\]"):
-        evaluate({"eta1": 0.1, "eta2": eta}, conditions=spectral(mount="elastomer"))
+        evaluate({"Km1": P.Km1, "Km2": P.Km2, "eta1": 0.1, "eta2": eta}, conditions=spectral(mount="elastomer"))
     with pytest.raises(ParameterError, match=r"eta1.*\(0, 1\]"):
         MotorSuspensionEnv(engine="spectral", mount="elastomer", bounds={"eta1": (0.05, 1.5)})
 
@@ -84,7 +85,8 @@ def test_loss_factors_outside_0_1_are_refused(eta):
     ({"mount": "elastomer"}, {"Km1": 1e6, "Cm1": 500.0}, "follow from the loss factors"),
     ({"mount": "elastomer"}, {"Ch1": 500.0}, "belong to mount='hydraulic'"),
     ({}, {"eta1": 0.1}, "not of mount='viscous'"),
-    ({"mount": "hydraulic"}, {"Ch1": -1.0}, "Ch1.*>= 0"),
+    ({"mount": "hydraulic"}, {"Km1": 1e6, "Km2": 1e6, "eta1": 0.1, "eta2": 0.1, "Ch1": -1.0, "Ch2": 0.0},
+     "Ch1.*>= 0"),
 ])
 def test_designs_outside_their_space_are_refused(kw, design, fragment):
     with pytest.raises(ParameterError, match=fragment):
@@ -123,7 +125,7 @@ def test_both_baselines():
     """Table 1 scores the sum of the weights; the rubber-damped Table 1 (eta = 0.1) is an
     elastomer design, lies between Table 1 and the damped optima, and scores a gain of 0
     against itself."""
-    t1 = evaluate({}, conditions=spectral())
+    t1 = evaluate(base_design(spectral()), conditions=spectral())
     assert t1.references["table1"] == pytest.approx(3.0) and t1.objective == pytest.approx(3.0)
     rub = evaluate(mounts.rubber_baseline(P), conditions=spectral(mount="elastomer"))
     assert rub.gains["rubber"] == pytest.approx(0.0, abs=1e-12)
@@ -135,3 +137,75 @@ def test_a_reference_outside_3_60_hz_is_clamped_and_flagged():
     ev = evaluate({"Km1": 1e8, "Km2": 1e8, "eta1": 0.1, "eta2": 0.1}, conditions=spectral(mount="elastomer"))
     assert ev.inputs["mount"]["reference_clamped"] and ev.inputs["mount"]["reference_hz"] == 60.0
     assert any("reference frequency" in w for w in ev.warnings)
+
+
+# --- a design lacks none of its space's variables: nothing is filled in silently ---------------
+@pytest.mark.parametrize("mount,design,missing", [
+    ("viscous", {}, "Km1, Km2, Cm1, Cm2"),
+    ("viscous", {"Km1": 1e6, "Km2": 1e6, "Cm1": 300.0}, "Cm2"),
+    ("elastomer", {"Km1": 1e6, "Km2": 1e6, "eta1": 0.2}, "eta2"),
+    ("hydraulic", {"Km1": 1e6, "Km2": 1e6, "eta1": 0.2, "eta2": 0.2, "Ch1": 500.0}, "Ch2"),
+])
+def test_a_design_that_lacks_a_variable_of_its_space_is_refused(mount, design, missing):
+    fragment = rf"lacks {missing} of mount='{mount}'.*base_design"
+    with pytest.raises(ParameterError, match=fragment):
+        evaluate(design, conditions=spectral(mount=mount))
+    with pytest.raises(ParameterError, match=fragment):
+        mounts.to_parameters(mount, design, P)
+    with pytest.raises(ParameterError, match=fragment):
+        spectral(mount=mount).scenario(design, 0)
+
+
+def test_the_base_design_is_asked_for_by_name_in_every_space():
+    """base_design gives every variable: the base vehicle's Km, Cm; eta 0.1; no damper. The
+    viscous one is Table 1 (objective = the sum of the weights), the elastomer one the
+    rubber-damped baseline, the hydraulic one the same with Ch = 0."""
+    p = P.replace(Km1=7e5)                     # a base vehicle that is not Table 1
+    assert mounts.base_design("viscous", p) == {"Km1": 7e5, "Km2": P.Km2, "Cm1": P.Cm1, "Cm2": P.Cm2}
+    assert mounts.base_design("elastomer", p) == {"Km1": 7e5, "Km2": P.Km2, "eta1": 0.1, "eta2": 0.1}
+    assert mounts.base_design("hydraulic", p) == {"Km1": 7e5, "Km2": P.Km2, "eta1": 0.1, "eta2": 0.1,
+                                                  "Ch1": 0.0, "Ch2": 0.0}
+    cond = spectral(params=(("Km1", 7e5),))
+    assert base_design(cond) == mounts.base_design("viscous", p) == cond.base_design()
+    assert evaluate(base_design(cond), conditions=cond).objective == pytest.approx(3.0, rel=1e-12)
+    el = evaluate(base_design(spectral(mount="elastomer")), conditions=spectral(mount="elastomer"))
+    hy = evaluate(base_design(spectral(mount="hydraulic")), conditions=spectral(mount="hydraulic"))
+    assert el.gains["rubber"] == pytest.approx(0.0, abs=1e-12)
+    assert hy.objective == pytest.approx(el.objective, rel=1e-12)
+    with pytest.raises(ParameterError, match="mount must be one of"):
+        mounts.base_design("rubber", P)
+
+
+@pytest.mark.parametrize("mount,actions,fixed", [
+    ("elastomer", ("Km1",), {"Km2": P.Km2, "eta1": 0.1, "eta2": 0.1}),
+    ("viscous", ("Kpz",), {"Km1": P.Km1, "Km2": P.Km2, "Cm1": P.Cm1, "Cm2": P.Cm2}),
+])
+def test_env_with_an_action_subset_holds_the_base_design_and_says_so(mount, actions, fixed):
+    env = MotorSuspensionEnv(engine="spectral", mount=mount, actions=actions,
+                             bounds={"Kpz": (1e5, 1e7)})
+    assert env.fixed == pytest.approx(fixed)
+    env.reset(seed=0)
+    _, r, *_, info = env.step(np.array([0.5], dtype=np.float32))
+    assert info["fixed"] == pytest.approx(fixed)
+    assert set(info["design"]) == set(actions) | set(mounts.VARIABLES[mount])
+    assert r == pytest.approx(-evaluate(info["design"], conditions=env.conditions).total, rel=1e-12)
+
+
+def test_mount_defaults_are_stated_where_the_command_line_uses_them(capsys):
+    p, record = mounts.apply("hydraulic", P, {"eta1": 0.2, "Ch2": 400.0})
+    assert record["defaults"] == {"eta2": 0.1, "Ch1": 0.0}
+    assert "defaults" not in mounts.apply("elastomer", P, {"eta1": 0.2, "eta2": 0.3})[1]
+    from mbs.cli import main
+    assert main(["simulate", "--engine", "spectral", "--quiet", "--mount", "elastomer",
+                 "--mount-set", "eta1=0.2"]) == 0
+    out = capsys.readouterr().out
+    assert "not given by --mount-set, so the base design's eta2 0.1" in out
+
+
+def test_the_sweep_states_the_mount_defaults_it_holds(tmp_path, capsys):
+    from studies.sweep import main
+    assert main(["--param", "eta1", "--values", "0.1", "0.3", "--mount", "hydraulic",
+                 "--mount-set", "Ch1=300", "--engine", "spectral", "--workers", "1",
+                 "--store", str(tmp_path / "m.jsonl")]) == 0
+    err = capsys.readouterr().err
+    assert "base design's eta2 0.1, Ch2 0 in every case" in err and "eta1 0.1" not in err

@@ -53,9 +53,9 @@ def test_unknown_keys_are_refused_at_construction_naming_the_valid_ones():
 
 
 def test_default_objective_is_the_papers_and_table1_scores_the_sum_of_weights():
-    ev = evaluate({}, conditions=SPECTRAL)
+    ev = evaluate(SPECTRAL.base_design(), conditions=SPECTRAL)
     assert ev.objective == pytest.approx(3.0, rel=1e-12)
-    weighted = evaluate({}, conditions=SPECTRAL, objective={"frame1_z_acc_rms": 2.0, "motor1_km1_force_del": 0.5},
+    weighted = evaluate(SPECTRAL.base_design(), conditions=SPECTRAL, objective={"frame1_z_acc_rms": 2.0, "motor1_km1_force_del": 0.5},
                         constraints={"frame1_z_acc_rms": 1.0})
     assert weighted.objective == pytest.approx(2.5, rel=1e-12)
     assert weighted.penalty == 0.0 and weighted.feasible          # on the limit: margin 0

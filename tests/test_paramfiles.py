@@ -151,8 +151,9 @@ def test_env_takes_a_preset_and_parameter_files(tmp_path):
                              params={"Cpz": 2e4})
     base = dict(env.conditions.params)
     assert base["Mc"] == 23900 and base["Kpz"] == 4e5 and base["Cpz"] == 2e4
-    sc = env.conditions.scenario({"Km1": 3e6}, 0)
+    sc = env.conditions.scenario({**env.conditions.base_design(), "Km1": 3e6}, 0)
     assert (sc.params.Mc, sc.params.Km1) == (23900, 3e6)
+    assert sc.params.Km2 == env.conditions.template.params.Km2     # the preset's, held
 
 
 def test_each_value_cites_the_file_it_came_from(tmp_path, capsys):

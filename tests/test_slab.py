@@ -397,7 +397,7 @@ def test_slab_window_converged_in_modes_and_length():
 
 def test_environment_accepts_slab_track():
     from envs.motor_suspension import DesignConditions
-    sc = DesignConditions(track="slab", engine="newmark", duration=0.5).scenario({}, seed=0)
+    sc = DesignConditions(track="slab", engine="newmark", duration=0.5).base_scenario(seed=0)
     assert sc.track == "slab"
     assert simulate(sc, "newmark", progress=False).metrics()["motor1_z_acc_rms"] > 0
 

@@ -236,7 +236,7 @@ def test_contextual_environment_draws_the_speed_per_episode():
         assert r == pytest.approx(-3.0, abs=1e-6)           # normalised at that speed
         speeds.add(info["speed_kmh"])
     assert speeds == {200.0, 250.0, 300.0}
-    design = {"Km1": 3e6, "Km2": 5e5}
+    design = {**envs.base_design(engine="spectral"), "Km1": 3e6, "Km2": 5e5}
     mean, evals = envs.evaluate_over_speeds(design, [200.0, 300.0], engine="spectral")
     singles = [envs.evaluate(design, engine="spectral", speed_kmh=v).objective for v in (200.0, 300.0)]
     assert mean == pytest.approx(np.mean(singles), rel=1e-12)

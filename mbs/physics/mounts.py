@@ -58,14 +58,39 @@ REFERENCES = ("pitch", "bounce")
 REFERENCE_RANGE_HZ = (3.0, 60.0)
 DEFAULT_REFERENCE = "pitch"
 RUBBER_ETA = 0.1        # the rubber-damped baseline: Table 1's stiffness with this loss factor
-DEFAULT_ETA = RUBBER_ETA  # an elastomer variable the design leaves out
-DEFAULT_CH = 0.0        # a hydraulic damper the design leaves out: none
+# The base vehicle's value of each variable that is no parameter symbol (base_design): the
+# rubber-damped baseline's loss factor and no hydraulic damper. A design handed to
+# to_parameters gives every variable of its space; only base_design and apply (the command
+# line's --mount-set, which says so) take these.
+BASE_VALUES = {"eta1": RUBBER_ETA, "eta2": RUBBER_ETA, "Ch1": 0.0, "Ch2": 0.0}
+MOUNT_ONLY = tuple(BASE_VALUES)   # the variables that are no parameter symbol
 
 
 def check_mount(mount: str) -> str:
     if mount not in MOUNTS:
         raise ParameterError(f"mount must be one of {MOUNTS}, got {mount!r}")
     return mount
+
+
+def base_design(mount: str, params) -> dict:
+    """The base vehicle's design in the variables of ``mount`` (VARIABLES), all of them: Km1,
+    Km2 (and the viscous Cm1, Cm2) of ``params`` (a Parameters), the others BASE_VALUES (loss
+    factors RUBBER_ETA, no hydraulic damper). What to start a design from when only some of its
+    variables change: ``{**base_design(mount, p), "Km1": 2e6}``."""
+    check_mount(mount)
+    return {k: BASE_VALUES[k] if k in BASE_VALUES else float(getattr(params, k))
+            for k in VARIABLES[mount]}
+
+
+def check_complete(mount: str, design: dict) -> None:
+    """Refuses a design that lacks a variable of its space (nothing is filled in silently)."""
+    missing = [k for k in VARIABLES[mount] if k not in design]
+    if missing:
+        raise ParameterError(
+            f"the design lacks {', '.join(missing)} of mount={mount!r} (its variables: "
+            f"{', '.join(VARIABLES[mount])}); give every one, or start from the base vehicle's "
+            f"design: {{**mbs.physics.mounts.base_design({mount!r}, params), ...}} "
+            f"(envs.base_design(conditions) for an evaluation)")
 
 
 def check_reference(reference) -> None:
@@ -124,18 +149,20 @@ def damping(mount: str, Km1, Km2, eta1, eta2, Ch1, Ch2, Mm, Jm, L1, L2, referenc
 def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
                   mount_model: str = "viscous") -> tuple[dict, dict]:
     """(parameter overrides for Parameters.replace, the mount's record) of a design in the mount's
-    own variables; ``base`` is the Parameters the design is applied to (its Mm, Jm, L1, L2 set
-    omega_ref, unless the design overrides them). Other parameter symbols pass through; Cm1,
+    own variables, every one of them (check_complete: a missing one is refused, base_design
+    gives the base vehicle's); ``base`` is the Parameters the design is applied to (its Mm, Jm,
+    L1, L2 set omega_ref, unless the design overrides them). Other parameter symbols pass through; Cm1,
     Cm2 are refused in an elastomer or hydraulic design (they follow from the loss factors).
     ``mount_model``: the Scenario's; "hysteretic" passes the loss factors on as eta1, eta2."""
     check_mount(mount)
     check_reference(reference)
     rubber.check_mount_model(mount_model)
     if mount == "viscous":
-        stray = [k for k in design if k in ("eta1", "eta2", "Ch1", "Ch2")]
+        stray = [k for k in design if k in MOUNT_ONLY]
         if stray:
             raise ParameterError(f"{stray} are variables of mount='elastomer' or 'hydraulic', not of "
                                  f"mount='viscous' (variables {VARIABLES['viscous']})")
+        check_complete(mount, design)
         return dict(design), ({"technology": "viscous"} if mount_model == "viscous"
                               else {"technology": "viscous", "mount_model": mount_model})
     own = VARIABLES[mount]
@@ -146,15 +173,14 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
     if mount == "elastomer" and any(k in design for k in ("Ch1", "Ch2")):
         raise ParameterError(f"Ch1, Ch2 (a hydraulic damper) belong to mount='hydraulic', not to "
                              f"mount='elastomer' (variables {own})")
+    check_complete(mount, design)
     for k in ("Ch1", "Ch2"):
         if k in design and not (math.isfinite(float(design[k])) and float(design[k]) >= 0.0):
             raise ParameterError(f"{k} (hydraulic damper, N s/m) must be finite and >= 0, got {design[k]!r}")
     rest = {k: v for k, v in design.items() if k not in own}
-    get = lambda k: float(design.get(k, getattr(base, k)))  # noqa: E731
-    Km1, Km2 = get("Km1"), get("Km2")
-    eta1, eta2 = float(design.get("eta1", DEFAULT_ETA)), float(design.get("eta2", DEFAULT_ETA))
-    Ch1, Ch2 = float(design.get("Ch1", DEFAULT_CH)), float(design.get("Ch2", DEFAULT_CH))
-    Mm, Jm, L1, L2 = (get(k) for k in ("Mm", "Jm", "L1", "L2"))
+    Km1, Km2, eta1, eta2 = (float(design[k]) for k in ("Km1", "Km2", "eta1", "eta2"))
+    Ch1, Ch2 = (float(design[k]) for k in ("Ch1", "Ch2")) if mount == "hydraulic" else (0.0, 0.0)
+    Mm, Jm, L1, L2 = (float(design.get(k, getattr(base, k))) for k in ("Mm", "Jm", "L1", "L2"))
     if not (Km1 > 0 and Km2 > 0):
         raise ParameterError(f"Km1, Km2 must be positive (N/m), got {Km1!r}, {Km2!r}")
     if mount_model == "hysteretic":
@@ -176,25 +202,28 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
     return {**rest, "Km1": Km1, "Km2": Km2, "Cm1": float(c1), "Cm2": float(c2)}, record
 
 
-MOUNT_ONLY = ("eta1", "eta2", "Ch1", "Ch2")   # the variables that are no parameter symbol
-
 
 def apply(mount: str, params, values: dict | None = None, reference=DEFAULT_REFERENCE,
           mount_model: str = "viscous"):
     """(Parameters, record): ``params`` with the hangers of ``mount`` over its Km1, Km2 and the
-    mount's own ``values`` (eta1, eta2, Ch1, Ch2; missing ones DEFAULT_ETA, DEFAULT_CH): Cm1,
-    Cm2 follow from them (to_parameters). "viscous" takes no values and changes nothing. For
-    the command line's --mount and the sweep's; ``mount_model``: the run's (to_parameters)."""
+    mount's own ``values`` (eta1, eta2, Ch1, Ch2), the ones not given from base_design
+    (BASE_VALUES), named in ``record["defaults"]`` so that the run can say so: Cm1, Cm2 follow
+    from them (to_parameters). "viscous" takes no values and changes nothing. For the command
+    line's --mount and the sweep's; ``mount_model``: the run's (to_parameters)."""
     values = dict(values or {})
     stray = [k for k in values if k not in MOUNT_ONLY]
     if stray:
         raise ParameterError(f"mount values {stray}: the mount's own variables are "
                              f"{', '.join(MOUNT_ONLY)} (Km1, Km2 are parameters: --set)")
-    design = {"Km1": params.Km1, "Km2": params.Km2, **values}
-    mapped, record = to_parameters(mount, design, params, reference, mount_model=mount_model)
+    base = base_design(mount, params)
+    mapped, record = to_parameters(mount, {**base, **values}, params, reference, mount_model=mount_model)
+    defaults = {k: base[k] for k in MOUNT_ONLY if k in base and k not in values}
+    if defaults:
+        record["defaults"] = defaults
     return params.replace(**mapped), record
 
 
 def rubber_baseline(base) -> dict:
-    """The rubber-damped Table 1 design in elastomer variables: base stiffness, eta = RUBBER_ETA."""
-    return {"Km1": float(base.Km1), "Km2": float(base.Km2), "eta1": RUBBER_ETA, "eta2": RUBBER_ETA}
+    """The rubber-damped Table 1 design in elastomer variables: base stiffness, eta = RUBBER_ETA
+    (the elastomer's base_design)."""
+    return base_design("elastomer", base)

@@ -143,7 +143,7 @@ class Evaluator:
     def __init__(self, speed: float, spectrum: str | None = None, params: tuple = ()):
         self.speed, self.spectrum = speed, spectrum
         self.sc = conditions_of(engine="spectral", speed_kmh=speed, irregularity=spectrum,
-                                   params=params).scenario({}, 0)
+                                   params=params).base_scenario(0)
         self.p = self.sc.params
         self.baseline = {k: float(v[0]) for k, v in self.metrics(table1_row(self.p)).items()}
         self.count = 0
