@@ -78,3 +78,36 @@ def test_bad_inputs(run, tmp_path):
     with pytest.raises(ParameterError, match="cannot read"):
         compare(tmp_path / "none.csv", d / "run.npz", "motor1_z_acc")
     assert main(["compare", str(tmp_path / "none.csv"), str(d / "run.npz")]) == 2
+
+
+def test_every_rms_states_its_band_and_a_band_compare_chose_says_so(run, tmp_path, capsys):
+    """Two cosines, 5 Hz (amplitude 2) and 50 Hz (0.5), whole periods over the 3 s record (so
+    that the even extension the band-pass filters is the same cosines): each row's RMS is that
+    of the cosines inside the band it states (A / sqrt 2), the bands compare chose by itself are
+    marked and explained, and each octave names its edges."""
+    d, res = run
+    y = 2.0 * np.cos(2 * np.pi * 5.0 * res.t) + 0.5 * np.cos(2 * np.pi * 50.0 * res.t)
+    meas, js = _record(tmp_path / "two.csv", res.t, y), tmp_path / "c.json"
+    assert main(["compare", meas, str(d / "run.npz"), "--json", str(js)]) == 0
+    out = capsys.readouterr().out
+    c = json.loads(js.read_text())
+    assert c["bands_asked"] is False and [r["asked"] for r in c["bands"]] == [False] * 4
+    assert c["bands"][0]["band_hz"] == c["common_band_hz"]
+    rms = {tuple(r["band_hz"]): r["measured_rms"] for r in c["bands"]}
+    assert rms[(1.0, 10.0)] == pytest.approx(2.0 / np.sqrt(2), rel=1e-3)
+    assert rms[(10.0, 100.0)] == pytest.approx(0.5 / np.sqrt(2), rel=1e-3)
+    assert rms[(100.0, 400.0)] < 1e-3
+    assert rms[tuple(c["common_band_hz"])] == pytest.approx(np.sqrt(2.0 + 0.125), rel=1e-3)
+    for r in c["bands"]:
+        lo, hi = r["band_hz"]
+        assert f"\n{lo:.3g}-{hi:.4g} *" in out
+    assert "* a band compare chose, none given (--band LO HI): the common band" in out
+    for o in c["octaves"]:
+        lo, hi = o["band_hz"]
+        assert hi / lo == pytest.approx(2.0) and np.sqrt(lo * hi) == pytest.approx(o["centre_hz"])
+    assert main(["compare", meas, str(d / "run.npz"), "--band", "4", "6", "--json", str(js)]) == 0
+    out = capsys.readouterr().out
+    c = json.loads(js.read_text())
+    assert c["bands_asked"] is True and c["bands"][0]["asked"] is True
+    assert c["bands"][0]["measured_rms"] == pytest.approx(2.0 / np.sqrt(2), rel=1e-3)
+    assert "\n4-6 " in out and "*" not in out and "compare chose" not in out

@@ -21,6 +21,11 @@ Statistics, both records treated alike:
   band): the ratio measured / run of the band power from Welch PSDs (Hann window, 2 s segments or
   the shorter record, 50 % overlap), i.e. the PSD ratio averaged over the octave; its square root
   is the band RMS ratio.
+
+Every RMS is stated with its band (``band_hz`` in the JSON, the first column of the table; each
+octave's edges as ``band_hz``); a band the user did not ask for (no ``bands``: the common band
+and the standard ones) is marked ``asked: false`` and, in the table, with a ``*`` and a line
+saying how compare chose it.
 """
 from __future__ import annotations
 
@@ -189,6 +194,7 @@ def compare(measured, run, signal: str, bands=None, discard: float = 0.0) -> dic
     fs_m, fs_r = 1 / (tm[1] - tm[0]), 1 / (tr[1] - tr[0])
     f_top = NYQUIST_USE * min(fs_m, fs_r) / 2
     f_low = 1.0 / min(SEGMENT_S, tm[-1] - tm[0], tr[-1] - tr[0])
+    asked = bands is not None
     if bands is None:
         bands = [(f_low, f_top)] + [(lo, hi) for lo, hi in DEFAULT_BANDS if hi <= f_top * 1.0001]
     rows = []
@@ -200,7 +206,7 @@ def compare(measured, run, signal: str, bands=None, discard: float = 0.0) -> dic
         bm, br = _bandpass(ym, fs_m, lo, hi), _bandpass(yr, fs_r, lo, hi)
         rm, rr = float(np.sqrt(np.mean(bm ** 2))), float(np.sqrt(np.mean(br ** 2)))
         xm, xr = float(np.max(np.abs(bm))), float(np.max(np.abs(br)))
-        rows.append({"band_hz": [lo, hi], "measured_rms": rm, "run_rms": rr,
+        rows.append({"band_hz": [lo, hi], "asked": asked, "measured_rms": rm, "run_rms": rr,
                      "rms_ratio": rm / rr if rr > 0 else math.inf, "measured_max": xm,
                      "run_max": xr, "max_ratio": xm / xr if xr > 0 else math.inf})
     fm, Sm = _welch(ym - ym.mean(), fs_m)
@@ -218,7 +224,8 @@ def compare(measured, run, signal: str, bands=None, discard: float = 0.0) -> dic
         if bins < 2 or not (pm > 0 and pr > 0):
             unresolved.append(c)
         else:
-            octaves.append({"centre_hz": c, "measured_power": float(pm), "run_power": float(pr),
+            octaves.append({"centre_hz": c, "band_hz": [lo, hi], "measured_power": float(pm),
+                            "run_power": float(pr),
                             "psd_ratio": float(pm / pr)})
         k += 1
     warnings = []
@@ -236,7 +243,7 @@ def compare(measured, run, signal: str, bands=None, discard: float = 0.0) -> dic
             "measured": str(measured), "run": str(run), "note": note,
             "discard_s": discard, "fs_hz": {"measured": fs_m, "run": fs_r},
             "duration_s": {"measured": float(tm[-1] - tm[0]), "run": float(tr[-1] - tr[0])},
-            "bands": rows, "octaves": octaves,
+            "common_band_hz": [f_low, f_top], "bands_asked": asked, "bands": rows, "octaves": octaves,
             "psd": {"measured": [fm.tolist(), Sm.tolist()], "run": [fr.tolist(), Sr.tolist()]},
             "_records": (ym, yr)}
 
@@ -263,12 +270,21 @@ def summary(c: dict) -> str:
                  f"{'max run':>12}{'ratio':>10}   [{display(u)}]")
     for r in c["bands"]:
         lo, hi = r["band_hz"]
-        lines.append(f"{f'{lo:.3g}-{hi:.4g}':<16}" + "".join(
+        band = f"{lo:.3g}-{hi:.4g}" + ("" if r["asked"] else " *")
+        lines.append(f"{band:<16}" + "".join(
             cell(r[k], w) for k, w in (("measured_rms", 12), ("run_rms", 12), ("rms_ratio", 10),
                                        ("measured_max", 12), ("run_max", 12), ("max_ratio", 10))))
-    lines.append("octave band PSD ratio (measured / run): " + ", ".join(
-        f"{o['centre_hz']:g} Hz {o['psd_ratio']:.3f}" for o in c["octaves"]))
-    lines.append("bands: ideal zero-phase band-pass (FFT); PSD: Welch, Hann, 2 s segments, 50 % overlap")
+    lo, hi = c["common_band_hz"]
+    if not c["bands_asked"]:
+        lines.append(f"* a band compare chose, none given (--band LO HI): the common band {lo:.3g}-"
+                     f"{hi:.4g} Hz (1 / the PSD segment or the shorter record, to {NYQUIST_USE:g} of "
+                     f"the lower Nyquist frequency) and the standard bands "
+                     f"{', '.join(f'{a:g}-{b:g}' for a, b in DEFAULT_BANDS)} Hz that fit in it")
+    lines.append(f"octave band PSD ratio (measured / run; each octave from its centre / √2 to "
+                 f"centre × √2, the octaves within the common band {lo:.3g}-{hi:.4g} Hz): "
+                 + ", ".join(f"{o['centre_hz']:g} Hz {o['psd_ratio']:.3f}" for o in c["octaves"]))
+    lines.append("RMS and max |.| of each row over its band only: ideal zero-phase band-pass (FFT), "
+                 "mean removed; PSD: Welch, Hann, 2 s segments, 50 % overlap")
     return "\n".join(lines)
 
 
@@ -295,7 +311,7 @@ def plot(c: dict, path) -> None:
     oc = c["octaves"]
     a2.loglog([o["centre_hz"] for o in oc], [o["psd_ratio"] for o in oc], "o-")   # ratios: log
     a2.axhline(1.0, color="k", lw=0.6)
-    a2.set_xlabel("octave band centre [Hz]")
+    a2.set_xlabel("octave band centre [Hz] (edges centre / √2, centre × √2)")
     a2.set_ylabel("PSD ratio measured / run")
     a2.grid(alpha=0.3, which="both")
     ym, yr = c["_records"]
