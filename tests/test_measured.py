@@ -162,6 +162,12 @@ def test_cli_summary_names_length_sampling_band_rms_and_part_used(tmp_path, caps
     out = capsys.readouterr().out
     assert "profile irr.csv: 120.0 m, dx 0.05 m, as measured, RMS" in out
     assert "used x = -30.0 to 25.1 m" in out           # first sample under the last wheelset
+    # each RMS names its band: the file's own over all it holds (what `mbs irregularity`
+    # reports for it), and the default band's, said to be neither asked for nor applied
+    z = np.loadtxt(f, delimiter=",", comments="#", skiprows=2)[:, 1]
+    assert (f"RMS {np.std(z) * 1e3:.3f} mm over every wavelength it holds (0.1-120 m) and "
+            in out)
+    assert "(the default band, not asked for with --wavelengths and not applied" in out
 
 
 @pytest.mark.parametrize("header,scale", [("x_m,z_m", 1.0), ("x [m],z [m]", 1.0),

@@ -353,10 +353,14 @@ def describe(placed: Placed, band, run_from: float, run_to: float) -> str:
     """One line for the summary: file, length, sampling, band RMS, part used."""
     p = placed.prof
     a, b = placed.used(run_from, run_to)
-    rms = placed.band_rms(band)
-    how = (f"band-pass filtered to {placed.band[0]:g}-{placed.band[1]:g} m" if placed.band
-           else "as measured")
+    rms = f"{placed.band_rms(band) * 1e3:.3f} mm over {band[0]:g}-{band[1]:g} m"
+    if placed.band:
+        how = f"band-pass filtered to {placed.band[0]:g}-{placed.band[1]:g} m, RMS {rms}"
+    else:       # the band's RMS is of a band no one asked for and the run does not apply
+        how = (f"as measured, RMS {np.std(placed.z()) * 1e3:.3f} mm over every wavelength it "
+               f"holds ({2 * p.dx:g}-{p.length:g} m) and {rms} (the default band, not asked for "
+               f"with --wavelengths and not applied to the profile: what the spectral engine and "
+               f"the env's track quality take)")
     notes = "; ".join(p.notes)
-    return (f"profile {Path(p.path).name}: {p.length:.1f} m, dx {p.dx:g} m, {how}, RMS "
-            f"{rms * 1e3:.3f} mm over {band[0]:g}-{band[1]:g} m, used x = {a:.1f} to {b:.1f} m "
-            f"(positive = rail lower{'; ' + notes if notes else ''})")
+    return (f"profile {Path(p.path).name}: {p.length:.1f} m, dx {p.dx:g} m, {how}, used x = "
+            f"{a:.1f} to {b:.1f} m (positive = rail lower{'; ' + notes if notes else ''})")
