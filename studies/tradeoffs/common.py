@@ -1,6 +1,7 @@
 """What the trade-off studies share: the design rules (objective, constraints, penalty, damper
 cost), the metrics they read, the design spaces (mbs.physics.mounts), the spectral evaluator of
-one scenario, the CMA-ES search and the record of one design (schema.DesignResult).
+one scenario (with the hangers' rubber as the viscous stand-in or hysteretic, the Scenario's
+``mount_model``), the CMA-ES search and the record of one design (schema.DesignResult).
 
 SPEEDS, ROBUST_SPECTRA and SPREAD are read as ``common.NAME`` at call time by the other modules
 (not imported by value), so one assignment here changes them for the whole study (a test's
@@ -17,10 +18,11 @@ from envs.motor_suspension import SIGMA_METRICS, on_bound
 from envs.objective import Objective, score_arrays
 from mbs import Parameters
 from mbs.engines import spectral
-from mbs.physics import mounts
+from mbs.physics import mounts, rubber
 from studies.tradeoffs.schema import DesignResult, MountRecord
 
 SYMBOLS = ("Km1", "Km2", "Cm1", "Cm2")
+RUBBER_SYMBOLS = SYMBOLS + ("eta1", "eta2")     # what the engines get with mount_model="hysteretic"
 DEFAULT_BOUNDS = {s: mounts.BOUNDS[s] for s in SYMBOLS}
 SPEEDS = (200.0, 250.0, 300.0, 350.0)
 SPACES = mounts.MOUNTS
@@ -95,6 +97,23 @@ class Space:
                                       p.Mm, p.Jm, p.L1, p.L2)
         return np.column_stack([col["Km1"], col["Km2"], c1, c2])
 
+    def engine_values(self, X: np.ndarray, p: Parameters, mount_model: str = "viscous") -> np.ndarray:
+        """What the engines get for designs X (n, len(vars)) with the hangers' ``mount_model``:
+        the viscous stand-in's (n, 4) Km1, Km2, Cm1, Cm2 (physical), or with "hysteretic" the
+        (n, 6) RUBBER_SYMBOLS, the loss factors as the rubber's (mbs.physics.mounts.to_parameters,
+        design by design; a viscous design's are 0, a plain spring beside its Cm)."""
+        if mount_model == "viscous":
+            return self.physical(X, p)
+        rubber.check_mount_model(mount_model)
+        rows = []
+        for x in X:
+            over, _ = mounts.to_parameters(self.mount, self.design(x), p, mount_model=mount_model)
+            if over.get("f_Km", 0.0) != p.f_Km:     # the batch carries no per-design f_Km
+                raise ValueError(f"the rubber's reference f_Km = {over['f_Km']} Hz differs from the "
+                                 f"vehicle's {p.f_Km} Hz: search with the pitch reference")
+            rows.append([over.get(s, 0.0) for s in RUBBER_SYMBOLS])
+        return np.array(rows, dtype=float).reshape(len(X), len(RUBBER_SYMBOLS))
+
     def from_physical(self, phys: dict, p: Parameters, damper_first: bool = False) -> dict:
         """The design of this space nearest to a Km1, Km2, Cm1, Cm2 design (a search's start):
         the loss factors that give its Cm (within their box), the rest in a hydraulic damper.
@@ -137,22 +156,32 @@ TABLE1 = table1_row(Parameters())
 
 
 class Evaluator:
-    """Spectral metrics of designs under one scenario (speed, spectrum, base parameters),
-    normalised by the Table 1 design in that scenario (one cached vehicle)."""
+    """Spectral metrics of designs under one scenario (speed, spectrum, base parameters, the
+    hangers' ``mount_model``: "viscous", the stand-in Cm = eta K / omega_ref, or "hysteretic",
+    K (1 + i eta) exactly), normalised by the Table 1 design in that scenario (one cached
+    vehicle). Table 1's hangers have no loss factor, so its normalisation is the same under
+    either model."""
 
-    def __init__(self, speed: float, spectrum: str | None = None, params: tuple = ()):
+    def __init__(self, speed: float, spectrum: str | None = None, params: tuple = (),
+                 mount_model: str = "viscous"):
         self.speed, self.spectrum = speed, spectrum
+        self.mount_model = rubber.check_mount_model(mount_model)
         self.sc = conditions_of(engine="spectral", speed_kmh=speed, irregularity=spectrum,
-                                   params=params).base_scenario(0)
+                                params=params, mount_model=mount_model).base_scenario(0)
         self.p = self.sc.params
         self.baseline = {k: float(v[0]) for k, v in self.metrics(table1_row(self.p)).items()}
         self.count = 0
 
     def metrics(self, values: np.ndarray) -> dict:
-        return spectral.evaluate_batch(self.sc, values, SYMBOLS, keys=list(KEYS))
+        """Metrics of (n, 4) SYMBOLS or, hysteretic, (n, 6) RUBBER_SYMBOLS designs."""
+        values = np.asarray(values, dtype=float)
+        symbols = SYMBOLS if values.shape[1] == len(SYMBOLS) else RUBBER_SYMBOLS
+        if symbols == RUBBER_SYMBOLS and self.mount_model == "viscous":
+            raise ValueError("loss factors reach the engines with mount_model='hysteretic' only")
+        return spectral.evaluate_batch(self.sc, values, symbols, keys=list(KEYS))
 
     def space_metrics(self, space: Space, X: np.ndarray) -> dict:
-        return self.metrics(space.physical(X, self.p))
+        return self.metrics(space.engine_values(X, self.p, self.mount_model))
 
     def score(self, space: Space, X: np.ndarray, obj: Objective) -> dict:
         """score_arrays of designs X of ``space``, with the damper cost: total = objective +
@@ -200,8 +229,9 @@ def describe(ev: Evaluator, space: Space, X: np.ndarray, obj: Objective) -> Desi
     s = ev.score(space, X, obj)
     m = {k: float(x[0]) for k, x in ev.space_metrics(space, X).items()}
     design = space.design(X[0])
-    phys, record = mounts.to_parameters(space.mount, design, ev.p)
-    return DesignResult(design=design, physical={k: float(phys[k]) for k in SYMBOLS},
+    phys, record = mounts.to_parameters(space.mount, design, ev.p, mount_model=ev.mount_model)
+    names = SYMBOLS if ev.mount_model == "viscous" else RUBBER_SYMBOLS
+    return DesignResult(design=design, physical={k: float(phys.get(k, 0.0)) for k in names},
                         mount=MountRecord(**record), total=float(s["total"][0]),
                         objective=float(s["objective"][0]), penalty=float(s["penalty"][0]),
                         cost=float(s["cost"][0]), feasible=bool(s["feasible"][0]),

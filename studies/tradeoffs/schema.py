@@ -155,6 +155,7 @@ class Config(Record):
 class MountRecord(Record):
     """mbs.physics.mounts.to_parameters' record of a design (the viscous one: technology only)."""
     technology: str
+    mount_model: Optional[str] = None       # "hysteretic": the rubber reached the engines as eta1, eta2
     reference: Optional[str] = None         # the mode whose frequency maps eta to Cm
     reference_hz: Optional[float] = None    # that frequency, Hz
     reference_clamped: Optional[bool] = None
@@ -388,6 +389,63 @@ class Results(Record):
     @classmethod
     def load(cls, path: str) -> "Results":
         """The results of a results.json; SchemaError naming the file and the field."""
+        with open(path) as f:
+            data = json.load(f)
+        try:
+            return cls.from_dict(data)
+        except SchemaError as e:
+            raise SchemaError(f"{path}: {e}") from None
+
+
+# --- the elastomer and hydraulic optima with hysteretic rubber (studies.tradeoffs.rubber) ----
+@dataclass
+class RubberSpeed(Record):
+    """One speed: per mount model ("viscous": the stand-in Cm = eta K / omega_ref, "hysteretic":
+    K (1 + i eta)) the baselines under it; per design space the constrained optimum searched
+    under each model, each evaluated under both."""
+    table1: dict[str, Metrics]                  # {model: Table 1's metrics (the normalisation)}
+    rubber: dict[str, DesignResult]             # {model: the rubber-damped Table 1 under it}
+    optima: dict[str, dict[str, dict[str, DesignResult]]]  # {space: {searched under: {evaluated under: it}}}
+    evaluations: dict[str, int]                 # {model: spectral evaluations at this speed}
+
+
+@dataclass
+class PublishedCheck(Record):
+    """The viscous searches rerun here against the study's published results.json."""
+    path: str
+    note: str
+    max_design_rel: Optional[float] = None      # largest relative difference of a design variable [-]
+    max_objective_abs: Optional[float] = None   # largest difference of the objective [-]
+
+
+@dataclass
+class RubberResults(Record):
+    """Everything the rerun's results.json holds."""
+    quick: bool
+    note: str
+    models: tuple[str, ...]                     # the mount models compared
+    hysteretic: str                             # the spectral engine's rubber ("exact": K (1 + i eta))
+    spaces: tuple[str, ...]
+    speeds: dict[str, RubberSpeed]              # {str(int(km/h)): results}
+    study_speeds: tuple[float, ...]             # the trade-off study's speeds, km/h
+    reductions: list[str]                       # what was run short of the study, and why ([] none)
+    budget: int                                 # CMA-ES evaluations per optimum
+    seed: int
+    constraints: dict[str, Union[float, str]]
+    motor_objective: dict[str, float]
+    penalty: float
+    damper_cost_per_kNs_per_m: float
+    mount_reference: str
+    published: PublishedCheck
+    machine: str                                # cores and load when the run started
+    machine_end: str                            # ... and when it ended
+    wall_s: float                               # s
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+    @classmethod
+    def load(cls, path: str) -> "RubberResults":
         with open(path) as f:
             data = json.load(f)
         try:
