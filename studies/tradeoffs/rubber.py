@@ -121,14 +121,15 @@ def optima_table(res: RubberResults) -> str:
 
 
 def move_table(res: RubberResults) -> str:
-    """How the optimum's objective moves from the stand-in to the rubber: the model (the
-    stand-in's optimum re-evaluated as rubber) and the re-optimisation (the rubber's optimum)."""
+    """How the searched value (objective + penalty + damper cost) moves from the stand-in to the
+    rubber: the model (the stand-in's optimum re-evaluated as rubber) and the re-optimisation
+    (the rubber's optimum)."""
     rows = []
     for name in res.spaces:
         for v, r in res.speeds.items():
-            vv = r.optima[name]["viscous"]["viscous"].objective
-            vh = r.optima[name]["viscous"]["hysteretic"].objective
-            hh = r.optima[name]["hysteretic"]["hysteretic"].objective
+            vv = r.optima[name]["viscous"]["viscous"].total
+            vh = r.optima[name]["viscous"]["hysteretic"].total
+            hh = r.optima[name]["hysteretic"]["hysteretic"].total
             rows.append({"space": name, "speed": f"{v} km/h", "stand-in optimum, stand-in": vv,
                          "stand-in optimum, rubber": vh, "rubber optimum, rubber": hh,
                          "move": hh - vv, "of which the model": vh - vv, "of which re-optimising": hh - vh})
@@ -160,7 +161,7 @@ def report(res: RubberResults) -> str:
             f"the study's: {check}. Wall time {res.wall_s:.0f} s; {res.machine} at the start, "
             f"{res.machine_end.split(', ', 1)[-1]} at the end.\n\n"
             "## Optima\n\n" + optima_table(res) +
-            "\n## How the objective moves\n\n" + move_table(res) +
+            "\n## How the searched value (objective + penalty + cost) moves\n\n" + move_table(res) +
             "\n## Baselines\n\n" + baseline_table(res))
 
 
