@@ -173,43 +173,38 @@ def test_the_old_module_still_serves_its_names():
 
 
 def test_hysteretic_rerun_searches_and_scores_the_rubber_as_rubber(tmp_path, monkeypatch):
-    """The rerun's search (nominal.constrained_optimum) with a hysteretic evaluator scores its
-    designs as envs.evaluate does with a hysteretic template (a path written apart from the
-    study's batch), not as the viscous stand-in; and the command's files read back and say what
-    they left out."""
+    """The rerun (nominal.constrained_optimum with a hysteretic evaluator) scores its designs as
+    envs.evaluate does with a hysteretic template (a path written apart from the study's batch),
+    not as the viscous stand-in; its files read back and say what they left out."""
     import envs
-    from envs.objective import Objective
-    from studies.tradeoffs import nominal, rubber
+    from studies.tradeoffs import rubber
     from studies.tradeoffs.schema import RubberResults
-    obj = Objective.parse(common.MOTOR_OBJECTIVE, common.CONSTRAINTS, common.PENALTY)
-    ev_h, ev_v = common.Evaluator(250.0, mount_model="hysteretic"), common.Evaluator(250.0)
-    space = common.Space("elastomer")
-    best = nominal.constrained_optimum(ev_h, space, obj, budget=16, seed=0)
-    assert best.mount.mount_model == "hysteretic" and best.physical["Cm1"] == best.physical["Cm2"] == 0.0
-    assert best.physical["eta1"] == best.design["eta1"]
-    e = envs.evaluate(best.design, engine="spectral", speed_kmh=250.0, mount="elastomer",
-                      mount_model="hysteretic", objective=common.MOTOR_OBJECTIVE,
-                      constraints=common.CONSTRAINTS, constraint_penalty=common.PENALTY)
-    assert e.inputs["mount"]["mount_model"] == "hysteretic"
-    assert best.objective == pytest.approx(e.objective, rel=1e-9)
-    assert best.penalty == pytest.approx(e.penalty, rel=1e-9, abs=1e-12)
-    # the rubber baseline under the hysteretic model is the env's reference
-    assert nominal.baselines(ev_h, obj).rubber.objective == pytest.approx(e.references["rubber"], rel=1e-9)
-    # the same design under the viscous stand-in is another number (the model moves it) ...
-    visc = common.describe(ev_v, space, np.array([[best.design[k] for k in space.vars]]), obj)
-    assert visc.mount.mount_model is None and abs(visc.objective / best.objective - 1.0) > 1e-3
-    # ... while Table 1, no loss factor, normalises both alike
-    assert all(ev_h.baseline[k] == pytest.approx(ev_v.baseline[k], rel=1e-9) for k in ev_v.baseline)
-
     tiny = dataclasses.replace(cli.config(True), cma=16)
     monkeypatch.setattr(cli, "config", lambda quick: tiny)
+    monkeypatch.setattr(rubber, "plot", lambda path, res, tag="": open(path, "wb").close())
     res = rubber.main(["--speeds", "250", "--out", str(tmp_path)])
+    r = res.speeds["250"]
+    for name in rubber.RUBBER_SPACES:
+        best = r.optima[name]["hysteretic"]["hysteretic"]
+        assert best.mount.mount_model == "hysteretic" and best.physical["eta1"] == best.design["eta1"]
+        e = envs.evaluate(best.design, engine="spectral", speed_kmh=250.0, mount=name,
+                          mount_model="hysteretic", objective=common.MOTOR_OBJECTIVE,
+                          constraints=common.CONSTRAINTS, constraint_penalty=common.PENALTY,
+                          damper_cost=common.DAMPER_COST if name == "hydraulic" else 0.0)
+        assert e.inputs["mount"]["mount_model"] == "hysteretic"
+        assert best.objective == pytest.approx(e.objective, rel=1e-9)
+        assert best.total == pytest.approx(e.total, rel=1e-9)
+        # the rubber baseline under the hysteretic model is the env's reference
+        assert r.rubber["hysteretic"].objective == pytest.approx(e.references["rubber"], rel=1e-9)
+        # the same design under the viscous stand-in is another number: the model moves it
+        visc = r.optima[name]["hysteretic"]["viscous"]
+        assert visc.design == best.design and visc.mount.mount_model is None
+        assert abs(visc.objective / best.objective - 1.0) > 1e-3
+    assert r.optima["elastomer"]["viscous"]["viscous"].mount.mount_model is None
+    # Table 1 has no loss factor: it normalises both models alike
+    assert all(r.table1["hysteretic"][k] == pytest.approx(x, rel=1e-9) for k, x in r.table1["viscous"].items())
     text = (tmp_path / "results.json").read_text()
     assert RubberResults.from_dict(json.loads(text)).dumps() == text
-    assert res.budget == 16 and any("speeds 250 km/h of the study's" in r for r in res.reductions)
-    cell = res.speeds["250"].optima["hydraulic"]
-    assert cell["viscous"]["hysteretic"].mount.mount_model == "hysteretic"
-    assert cell["hysteretic"]["viscous"].mount.mount_model is None
-    assert cell["viscous"]["hysteretic"].design == cell["viscous"]["viscous"].design
+    assert res.budget == 16 and any("speeds 250 km/h of the study's" in x for x in res.reductions)
     md = (tmp_path / "optima.md").read_text()
     assert rubber.report(res) == md and "| hydraulic | 250 km/h | hysteretic |" in md

@@ -34,6 +34,10 @@ German spectrum of each speed, ballasted track), on the spectral engine:
 5. The elastomer as hysteretic (complex stiffness, exact on the spectral engine frequency by
    frequency) against its equivalent viscous damping, the engines' common definition.
 
+``python -m studies.tradeoffs.rubber`` (module ``rubber``) reruns study 1's elastomer and hydraulic
+searches with the hangers hysteretic (Scenario ``mount_model="hysteretic"``), beside the viscous
+stand-in, each optimum evaluated under both models.
+
 Writes results.json, recommended.md, pareto.png, landscape.png, sensitivity.png, robust.png,
 hysteretic.png in --out. ``--quick`` is a smoke run (small populations and hypercubes, one seed, Newmark only):
 every file it writes says so.
