@@ -73,26 +73,44 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     through Rv = Kv_eff^-1 Wh^T, the tangent gb is in Kv_eff. out_F: each hanger's force beyond
     k (w . x) + c (w . v), sum fb - soft (e - e0).
     """
+    return _march_ws(n0, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
+                     L, mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
+                     qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
+                     Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F,
+                     np.zeros((9, qt.shape[0])), np.zeros((4, inv.tau.shape[0])),
+                     np.zeros((3, qv.shape[0])), np.zeros((10, 4)), np.zeros((2, 3)))   # workspace()
+
+
+def workspace(nv: int, nt: int, n_tau: int) -> tuple:
+    """The march's scratch arrays for nv vehicle and nt track coordinates, as five arrays: a
+    caller stepping in short chunks keeps one and passes it to _march_ws instead of
+    allocating per call."""
+    return (np.zeros((9, nt)), np.zeros((4, n_tau)), np.zeros((3, nv)), np.zeros((10, 4)),
+            np.zeros((2, 3)))
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _march_ws(n0, n1, c, t, zv, xi, shifts,
+              Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
+              L, mode_scale, inv, S_rail, S_dst,
+              has_contact, G, tol,
+              qv, vv, av, qt, vt, at, P,
+              out_q, out_v, out_a, out_P, out_zr,
+              Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F, wt, E, wv, w4, w3):
+    """_march with its scratch arrays (``workspace``): wt (9, nt), E (4, n_tau), wv (3, nv),
+    w4 (10, 4), w3 (2, 3)."""
     a0, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
-    p0c = np.array([a0, a2, a3])
-    p1c = np.array([a1, a4, a5])
+    Z, xt, xc, work, f_rail = wt[0:4], wt[4], wt[5], wt[6:8], wt[8]   # Z: rail modes at the wheels
+    xv, pv, tmp = wv[0], wv[1], wv[2]
+    H, Hr, dlin, zr = w4[0:4], w4[4:8], w4[8], w4[9]
+    p0c, p1c = w3[0], w3[1]
+    p0c[0], p0c[1], p0c[2] = a0, a2, a3
+    p1c[0], p1c[1], p1c[2] = a1, a4, a5
     nv = qv.shape[0]
     nt = qt.shape[0]
     nh = Wh.shape[0]
     NM = S_rail.shape[0]
-    Z = np.zeros((4, nt))              # rail mode shapes under the wheels, work layout
-    E = np.zeros((4, inv.tau.shape[0]))
-    xt = np.zeros(nt)
-    xc = np.zeros(nt)
-    work = np.zeros((2, nt))
-    f_rail = np.zeros(nt)
-    xv = np.zeros(nv)
-    pv = np.zeros(nv)
-    tmp = np.zeros(nv)
-    H = np.zeros((4, 4))
-    Hr = np.zeros((4, 4))
-    dlin = np.zeros(4)
-    zr = np.zeros(4)
+    xc[:] = 0.0         # the track's response to the wheel loads: none without contact
     for n in range(n0, n1):
         for _ in range(shifts[n + 1] - shifts[n]):
             shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, S_rail, S_dst, qt, vt, at)

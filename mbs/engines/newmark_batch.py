@@ -30,7 +30,8 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
                 Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
                 c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
-                out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run):
+                out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run,
+                ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_1, no_f):
     for i in range(n0.shape[0]):
         if not run[i]:
             done[i] = n0[i]
@@ -43,7 +44,8 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
                            mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
                            out_q[i], out_v[i], out_a[i], out_P[i], out_zr[i], out_c[i],
-                           out_u[i], sensors[i], msq[i])
+                           out_u[i], sensors[i], msq[i], ws_t[i], ws_e[i], ws_v[i], ws_4[i],
+                           ws_3[i], no_w, no_r, no_b, no_1, no_f)
 
 
 # the same loop over threads (a function of its own: numba caches one kernel per function)
@@ -54,7 +56,8 @@ def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_st
                 Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
                 c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
-                out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run):
+                out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run,
+                ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_1, no_f):
     for i in numba.prange(n0.shape[0]):
         if not run[i]:
             done[i] = n0[i]
@@ -67,7 +70,8 @@ def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_st
                            mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
                            out_q[i], out_v[i], out_a[i], out_P[i], out_zr[i], out_c[i],
-                           out_u[i], sensors[i], msq[i])
+                           out_u[i], sensors[i], msq[i], ws_t[i], ws_e[i], ws_v[i], ws_4[i],
+                           ws_3[i], no_w, no_r, no_b, no_1, no_f)
 
 
 # per-slot arrays: the stepper attribute each is copied from, with its shape past the slot axis
@@ -104,6 +108,8 @@ class NewmarkBatch:
         self.sensors = np.zeros((n, N_SENSORS))
         self.msq = np.zeros((n, 4))
         self._done = np.zeros(n, dtype=np.int64)
+        # each slot's scratch arrays of the march (per slot: the threads run slots at once)
+        self._ws = tuple(np.zeros((n,) + w.shape) for w in tp._ws)
         self._u0 = np.zeros((n, N_DAMPERS))
         self.loaded = np.zeros(n, dtype=bool)
         self._entry = None
@@ -182,7 +188,7 @@ class NewmarkBatch:
                 self.unb, self.omega, tp.wheel, *tp._track_args, m.has_contact, m.G, tp.tol,
                 s["qv"], s["vv"], s["av"], s["qt"], s["vt"], s["at"], s["P"],
                 h["out_q"], h["out_v"], h["out_a"], h["out_P"], h["out_zr"], h["out_c"],
-                h["out_u"], self.sensors, self.msq, self._done, run)
+                h["out_u"], self.sensors, self.msq, self._done, run, *self._ws, *tp._no_ladder)
         self._call(args)
         target = self.steps + n_steps * run
         bad = np.flatnonzero(self._done != target)

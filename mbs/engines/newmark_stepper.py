@@ -56,6 +56,48 @@ MEAN_SQUARES = ("motor_z_acc", "motor_pitch_acc", "frame_hanger_acc")
 
 
 @numba.njit(cache=True, fastmath=FAST)
+def _spd_inverse(A, out, L) -> bool:
+    """out = A^-1 for a symmetric positive definite A by its Cholesky factor (L: scratch of A's
+    shape), without allocating: about half the time of LAPACK's inverse at the vehicle's size
+    (18 x 18). A is left intact. False (out undefined) if A is not positive definite."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    # L^-1 (lower) column by column into out, then A^-1 = L^-T L^-1 (symmetric) back into L
+    for j in range(n):
+        for i in range(j):
+            out[i, j] = 0.0
+        out[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            s = 0.0
+            for k in range(j, i):
+                s -= L[i, k] * out[k, j]
+            out[i, j] = s / L[i, i]
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            for k in range(j, n):
+                s += out[k, i] * out[k, j]
+            L[i, j] = s
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = L[i, j]
+            out[j, i] = L[i, j]
+    return True
+
+
+@numba.njit(cache=True, fastmath=FAST)
 def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, Kinv, C):
     """The vehicle's Newmark iteration arrays for hanger damping c (8,): C = C0 + Wh^T diag(c) Wh
     (C0: the scenario's C, c: the change from the scenario's coefficients, so that c = 0 gives
@@ -65,12 +107,21 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, K
     nv = KaM.shape[0]
     for i in range(nv):
         for j in range(nv):
-            acc = C0[i, j]
-            for h in range(Wh.shape[0]):
-                acc += c[h] * Wh[h, i] * Wh[h, j]
-            C[i, j] = acc
-    A = KaM + a1 * C
-    Kinv[:, :] = np.linalg.inv(A)
+            C[i, j] = C0[i, j]
+    # each hanger row has a few non-zero entries (the motor's and the frame's coordinates)
+    for h in range(Wh.shape[0]):
+        for i in range(nv):
+            wi = Wh[h, i]
+            if wi != 0.0:
+                for j in range(nv):
+                    if Wh[h, j] != 0.0:
+                        C[i, j] += c[h] * wi * Wh[h, j]
+    A = np.empty((nv, nv))
+    for i in range(nv):
+        for j in range(nv):
+            A[i, j] = KaM[i, j] + a1 * C[i, j]
+    if not _spd_inverse(A, Kinv, Bv):        # Bv: scratch until it is computed below
+        Kinv[:, :] = np.linalg.inv(A)
     # M is diagonal (masses and inertias, checked at construction); C is sparse
     for i in range(nv):
         for j in range(nv):
@@ -105,7 +156,8 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
              Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
              c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
              has_contact, G, tol, qv, vv, av, qt, vt, at, P,
-             out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq):
+             out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq,
+             ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_1, no_f):
     """March n_steps Newmark steps from step n0 with the hanger dampers commanded to c_cmd (8,)
     and the active forces to u_cmd (8,) (used if ``active``). The lag: per block of ``hold``
     steps the lag states c_state, u_state decay towards the command by ``decay`` = exp(-hold
@@ -114,14 +166,11 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     (mean_w = lag / (hold dt) (1 - decay)). ``stale`` (1,) says the iteration arrays do not
     match c_app. Fills ``sensors`` (the SENSORS vector at the last step) and ``msq``
     (MEAN_SQUARES over the steps; msq[3]: the smallest contact force seen). Returns the step
-    reached (n0 + n_steps on success)."""
+    reached (n0 + n_steps on success). ws_*: the march's scratch arrays (newmark.workspace),
+    kept by the caller; no_*: the (empty) rubber-ladder arrays of the march, as the stepper's
+    hangers are viscous (mount_model "viscous")."""
     nh = c_state.shape[0]
     nv = qv.shape[0]
-    # no rubber ladders (the stepper's hangers are viscous, mount_model "viscous"): the
-    # engine's march takes their (empty) arrays
-    no_w, no_r = np.zeros((0, nv)), np.zeros((nv, 0))
-    no_b, no_1 = np.zeros((0, 0)), np.zeros(0)
-    no_f = np.zeros((out_q.shape[0], 0))
     end = n0 + n_steps
     n = n0
     while n < end:
@@ -158,10 +207,11 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             stale[0] = False
         elif active:
             _matvec(Kinv, f_load, gv)
-        done = newmark._march(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
-                              wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
-                              tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
-                              no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f)
+        done = newmark._march_ws(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
+                                 wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
+                                 tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
+                                 no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f,
+                                 ws_t, ws_e, ws_v, ws_4, ws_3)
         if done != n1:
             return done
         for k in range(n + 1, n1 + 1):
@@ -359,6 +409,10 @@ class NewmarkStepper(StepperState):
         self._Gv = np.empty((nv, 4)); self._Hv = np.empty((4, 4)); self._f_load = self.fg.copy()
         self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
         self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
+        nt = trk.basis.pack(trk.basis.to_structured(model.u0)).shape[0] if trk is not None else 0
+        self._ws = newmark.workspace(nv, nt, self._inv.tau.shape[0])
+        self._no_ladder = (np.zeros((0, nv)), np.zeros((nv, 0)), np.zeros((0, 0)), np.zeros(0),
+                           np.zeros((n + 1, 0)))
         self._entry = None
         self._lag_weights = {}
         self.reset()
@@ -469,7 +523,8 @@ class NewmarkStepper(StepperState):
                            self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
                            self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
                            self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
-                           self.out_c, self.out_u, self._sensors, self._msq)
+                           self.out_c, self.out_u, self._sensors, self._msq, *self._ws,
+                           *self._no_ladder)
 
     def _call(self, args):
         """_advance(*args). The first call goes through numba's dispatcher (compiling or loading
