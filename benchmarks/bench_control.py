@@ -19,7 +19,8 @@ the ballasted track, control step 2 ms (4 Newmark steps):
   control step), per vehicle, on one thread and on two (``threads=2``); ``vector env N=64
   step``: ``MotorSuspensionControlVecEnv.step``
   (``gymnasium.make_vec(..., num_envs=64, vectorization_mode="vector_entry_point")``) with
-  random actions, per vehicle, resets excluded; ``vector env N=64 episode (0.5 s)``: whole 0.5 s
+  random actions, per vehicle, resets excluded (``, 2 threads``: ``threads=2``); ``vector env
+  N=64 episode (0.5 s)``: whole 0.5 s
   episodes with their (auto)resets, per vehicle (seeds 1-64 every round: the models and
   normalisations cached after the first, as for ``env episode``).
 
@@ -136,6 +137,8 @@ def main(argv=None):
     batch2 = NewmarkBatch(steppers[0], N_VEC, threads=2)
     venv = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC,
                         vectorization_mode="vector_entry_point")
+    venv2 = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC, threads=2,
+                         vectorization_mode="vector_entry_point")
     venv_short = gym.make_vec("MotorSuspensionControl-v0", num_envs=N_VEC, episode_s=0.5,
                               vectorization_mode="vector_entry_point")
     # warm-up: compile or load the kernels, build the first models and normalisations
@@ -148,6 +151,7 @@ def main(argv=None):
     batch_rate(batch, steppers, rng, 5)
     batch_rate(batch2, steppers, rng, 5)
     vec_step_rate(venv, 1, rng, 5)
+    vec_step_rate(venv2, 1, rng, 5)
     load0 = load_average()
     rates: dict[str, list] = {}
     ratios: dict[str, list] = {}
@@ -160,6 +164,7 @@ def main(argv=None):
         row[f"batch N={N_VEC}"] = batch_rate(batch, steppers, rng)
         row[f"batch N={N_VEC}, 2 threads"] = batch_rate(batch2, steppers, rng)
         row[f"vector env N={N_VEC} step"] = vec_step_rate(venv, 1, rng)
+        row[f"vector env N={N_VEC} step, 2 threads"] = vec_step_rate(venv2, 1, rng)
         row[f"vector env N={N_VEC} episode (0.5 s)"] = vec_episode_rate(venv_short, 1, rng)
         for k, v in row.items():
             rates.setdefault(k, []).append(v)
