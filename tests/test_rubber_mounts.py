@@ -175,6 +175,13 @@ def test_the_reference_frequency_anchors_the_rubber():
     over, record = mounts.to_parameters("elastomer", {"Km1": 1e6, "Km2": 1e6, "eta1": 0.3, "eta2": 0.3},
                                         Parameters(), 12.0, mount_model="hysteretic")
     assert over["f_Km"] == 12.0 and record["reference_hz"] == 12.0
+    # a reference frequency the parameters give is kept by the default (pitch) mapping
+    given = Parameters().replace(f_Km=0.5)
+    over, record = mounts.to_parameters("elastomer", {"Km1": 1e6, "Km2": 1e6, "eta1": 0.3, "eta2": 0.3},
+                                        given, mount_model="hysteretic")
+    assert over["f_Km"] == 0.5 and record["reference_hz"] == 0.5
+    with pytest.raises(ParameterError, match=r"f_Km.*\[1, 500\] Hz"):
+        Scenario(params=given.replace(**over), mount_model="hysteretic")
 
 
 def test_refusals():

@@ -200,15 +200,19 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
         # the rubber's storage stiffness is Km at the viscous mapping's reference frequency:
         # the two stand-ins then agree there, exactly
         f, clamped = reference_hz(Km1, Km2, Mm, Jm, L1, L2, reference)
+        # the pitch reference is the engines' own default (f_Km = 0), computed per design; a
+        # reference frequency the base parameters give (f_Km) is kept
+        given = float(getattr(base, "f_Km", 0.0))
+        f_Km = given if reference == "pitch" else float(f)
+        if reference == "pitch" and given:
+            f, clamped = given, False
         record = {"technology": mount, "mount_model": "hysteretic", "eta1": eta1, "eta2": eta2,
                   "reference": reference, "reference_hz": float(f), "reference_clamped": bool(clamped),
                   "Cm1": Ch1 if mount == "hydraulic" else 0.0, "Cm2": Ch2 if mount == "hydraulic" else 0.0}
         if mount == "hydraulic":
             record.update(Ch1=Ch1, Ch2=Ch2)
         return {**rest, "Km1": Km1, "Km2": Km2, "Cm1": record["Cm1"], "Cm2": record["Cm2"],
-                "eta1": eta1, "eta2": eta2,
-                # the pitch reference is the engines' own default (f_Km = 0), computed per design
-                "f_Km": 0.0 if reference == "pitch" else float(f)}, record
+                "eta1": eta1, "eta2": eta2, "f_Km": f_Km}, record
     c1, c2, f, clamped = damping(mount, Km1, Km2, eta1, eta2, Ch1, Ch2, Mm, Jm, L1, L2, reference)
     record = {"technology": mount, "reference": reference, "reference_hz": float(f),
               "reference_clamped": bool(clamped), "eta1": eta1, "eta2": eta2,
