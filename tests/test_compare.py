@@ -100,7 +100,7 @@ def test_every_rms_states_its_band_and_a_band_compare_chose_says_so(run, tmp_pat
     assert rms[tuple(c["common_band_hz"])] == pytest.approx(np.sqrt(2.0 + 0.125), rel=1e-3)
     for r in c["bands"]:
         lo, hi = r["band_hz"]
-        assert f"\n{lo:.3g}-{hi:.4g} *" in out
+        assert f"\n{lo:.3g}-{hi:.4g}* " in out
     assert "* a band compare chose, none given (--band LO HI): the common band" in out
     for o in c["octaves"]:
         lo, hi = o["band_hz"]

@@ -270,7 +270,7 @@ def summary(c: dict) -> str:
                  f"{'max run':>12}{'ratio':>10}   [{display(u)}]")
     for r in c["bands"]:
         lo, hi = r["band_hz"]
-        band = f"{lo:.3g}-{hi:.4g}" + ("" if r["asked"] else " *")
+        band = f"{lo:.3g}-{hi:.4g}" + ("" if r["asked"] else "*")
         lines.append(f"{band:<16}" + "".join(
             cell(r[k], w) for k, w in (("measured_rms", 12), ("run_rms", 12), ("rms_ratio", 10),
                                        ("measured_max", 12), ("run_max", 12), ("max_ratio", 10))))
