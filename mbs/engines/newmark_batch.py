@@ -44,8 +44,8 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
                            mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
                            out_q[i], out_v[i], out_a[i], out_P[i], out_zr[i], out_c[i],
-                           out_u[i], sensors[i], msq[i], ws_t[i], ws_e[i], ws_v[i], ws_4[i],
-                           ws_3[i], no_w, no_r, no_b, no_1, no_f)
+                           out_u[i], sensors[i], msq[i], ws_t[0], ws_e[0], ws_v[0], ws_4[0],
+                           ws_3[0], no_w, no_r, no_b, no_1, no_f)
 
 
 # the same loop over threads (a function of its own: numba caches one kernel per function)
@@ -108,7 +108,8 @@ class NewmarkBatch:
         self.sensors = np.zeros((n, N_SENSORS))
         self.msq = np.zeros((n, 4))
         self._done = np.zeros(n, dtype=np.int64)
-        # each slot's scratch arrays of the march (per slot: the threads run slots at once)
+        # each slot's scratch arrays of the march (per slot for the threads, which run slots at
+        # once; the serial loop reuses slot 0's, which stay in cache)
         self._ws = tuple(np.zeros((n,) + w.shape) for w in tp._ws)
         self._u0 = np.zeros((n, N_DAMPERS))
         self.loaded = np.zeros(n, dtype=bool)
