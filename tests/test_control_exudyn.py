@@ -71,3 +71,35 @@ def test_exudyn_env_agrees_with_the_newmark_env_on_random_actions():
     assert obs.shape == (33,)
     with pytest.raises(ParameterError, match="semi-active"):
         gym.make("MotorSuspensionControl-v0", engine="exudyn", actuator="active", **kw)
+
+
+def test_a_stepper_nobody_holds_stops_its_solver_thread():
+    """The solver thread holds only what it shares with its stepper: dropping the stepper (an
+    env evicted without close()) stops the solve and releases the Exudyn system, instead of
+    leaving the thread waiting for ever; close() and a reset stop it too."""
+    import gc
+    import threading
+    from mbs import Scenario
+    from mbs.engines.exudyn.damping_stepper import ExudynDampingStepper
+
+    def solver_threads():
+        return [t for t in threading.enumerate() if t.name == "exudyn-damping" and t.is_alive()]
+
+    before = len(solver_threads())
+    st = ExudynDampingStepper(Scenario(duration=0.02, track="rigid"))
+    st.advance(4, st.c_passive)
+    assert len(solver_threads()) == before + 1
+    thread = st._thread
+    del st
+    gc.collect()
+    thread.join(timeout=10)
+    assert not thread.is_alive() and len(solver_threads()) == before
+    st = ExudynDampingStepper(Scenario(duration=0.02, track="rigid"))
+    first = st._thread
+    st.reset()
+    first.join(timeout=10)
+    assert not first.is_alive() and st._thread.is_alive()
+    second = st._thread
+    st.close()
+    assert not second.is_alive() and st._thread is None
+    assert len(solver_threads()) == before

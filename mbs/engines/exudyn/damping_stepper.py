@@ -18,6 +18,7 @@ import math
 import queue
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -27,6 +28,26 @@ from ..newmark_stepper import (HANGERS, N_DAMPERS, N_SENSORS, Chunk, NewmarkStep
                                _chunk_outputs, _lag_block)
 
 _STOP = "stop"
+
+
+class _SolveControl:
+    """What the solver thread shares with its stepper: the two queues, the step granted and the
+    solve's error. The thread holds this, not the stepper, so that a stepper nobody holds is
+    collected and its finalizer stops the solve (a thread waiting on its stepper would keep it,
+    and the Exudyn system, alive for ever)."""
+
+    def __init__(self):
+        self.cmd, self.done = queue.Queue(), queue.Queue()
+        self.granted = 0
+        self.error = None
+
+
+def _stop_solve(ctl: _SolveControl, thread: threading.Thread, system) -> None:
+    """Stop a solver thread and release its Exudyn system (once; also as a finalizer)."""
+    if thread.is_alive():
+        ctl.cmd.put(_STOP)
+        thread.join()
+    system.release()
 
 
 class ExudynDampingStepper(StepperState):
@@ -40,17 +61,14 @@ class ExudynDampingStepper(StepperState):
         self.out_c = np.empty((self.n_total + 1, N_DAMPERS))
         self.out_u = np.zeros((self.n_total + 1, N_DAMPERS))
         self._sensors, self._msq = np.empty(N_SENSORS), np.empty(4)
-        self._system = self._thread = None
+        self._system = self._thread = self._finalizer = None
         self.reset()
 
     # --- the solver thread -------------------------------------------------------------------
     def _stop(self):
-        if self._thread is not None and self._thread.is_alive():
-            self._cmd.put(_STOP)
-            self._thread.join()
-        if self._system is not None:
-            self._system.release()
-        self._system = self._thread = None
+        if self._finalizer is not None:
+            self._finalizer()              # runs _stop_solve once
+        self._system = self._thread = self._finalizer = None
 
     def reset(self) -> np.ndarray:
         from .system import ExudynSystem
@@ -60,25 +78,23 @@ class ExudynDampingStepper(StepperState):
         objects = [sysm.items[n] for n in names]
         sysm.declare_varied(names, "damping", "the semi-active damper coefficients")
         self.n = 0
-        self._granted = 0
         self.c_state = self.c_passive.copy()
         self.c_app = self.c_passive.copy()
         self.u_state = np.zeros(N_DAMPERS)
         self.out_c[0] = self.c_passive
-        self._cmd, self._done = queue.Queue(), queue.Queue()
-        self._error = None
+        self._ctl = ctl = _SolveControl()
         inner, step_of, out_c = sysm._pre_step, sysm.build.step_of, self.out_c
         last = {"c": self.c_passive.copy()}
 
         def pre_step(mbs_, t):
             k = step_of(t)
-            if k > self._granted:
-                self._done.put(k - 1)          # the chunk before this step is done
-                cmd = self._cmd.get()
+            if k > ctl.granted:
+                ctl.done.put(k - 1)          # the chunk before this step is done
+                cmd = ctl.cmd.get()
                 if cmd == _STOP:
                     sysm._interrupt = True
                     return inner(mbs_, t)      # False: the solve stops
-                self._granted = cmd
+                ctl.granted = cmd
             c = out_c[k]
             for h in range(N_DAMPERS):
                 if c[h] != last["c"][h]:
@@ -97,15 +113,16 @@ class ExudynDampingStepper(StepperState):
             except KeyboardInterrupt:
                 pass
             except Exception as exc:       # handed to the caller of advance
-                self._error = exc
+                ctl.error = exc
             finally:
-                self._done.put(None)
+                ctl.done.put(None)
 
         self._thread = threading.Thread(target=run, daemon=True, name="exudyn-damping")
         self._thread.start()
-        got = self._done.get()            # the solver reached the first step's pre-step
+        self._finalizer = weakref.finalize(self, _stop_solve, ctl, self._thread, sysm)
+        got = ctl.done.get()              # the solver reached the first step's pre-step
         if got is None:
-            raise SolverError(f"Exudyn solve failed at start: {self._error}", 0.0)
+            raise SolverError(f"Exudyn solve failed at start: {ctl.error}", 0.0)
         sysm._hist["a"][0] = self.model.initial_vehicle_acceleration()
         self._geo.reset()
         return self._geo.sensors_now()
@@ -145,10 +162,10 @@ class ExudynDampingStepper(StepperState):
             _lag_block(c_cmd, self.c_state, self.c_app, decay, mean_w)
             self.out_c[n + 1:n1 + 1] = self.c_app
             n = n1
-        self._cmd.put(end)
-        got = self._done.get()
-        if got is None and not (end == self.n_total and self._error is None):
-            raise SolverError(f"Exudyn solve failed: {self._error}", n0 * self.dt)
+        self._ctl.cmd.put(end)
+        got = self._ctl.done.get()
+        if got is None and not (end == self.n_total and self._ctl.error is None):
+            raise SolverError(f"Exudyn solve failed: {self._ctl.error}", n0 * self.dt)
         self.n = end
         h = self.system._hist
         _chunk_outputs(n0, end, h["a"], h["P"], h["q"][end], h["v"][end], self.model.q_ref,
@@ -173,9 +190,3 @@ class ExudynDampingStepper(StepperState):
 
     def close(self) -> None:
         self._stop()
-
-    def __del__(self):
-        try:
-            self._stop()
-        except Exception:
-            pass
