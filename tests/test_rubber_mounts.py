@@ -211,3 +211,19 @@ def test_evaluate_and_the_cli_map_an_elastomer_design_to_rubber(capsys):
     out = capsys.readouterr().out
     pitch = [line for line in out.splitlines() if "motor1 pitch acc" in line][0]
     assert float(pitch.split()[-2]) == pytest.approx(direct["motor1_pitch_acc_rms"], rel=1e-3)
+
+
+def test_the_docs_commands_run(capsys):
+    """docs/mounts.md's command lines run as printed (the Newmark one shortened to 0.1 s)."""
+    import pathlib
+    import shlex
+    from mbs.cli import main
+    text = (pathlib.Path(__file__).parent.parent / "docs" / "mounts.md").read_text(encoding="utf-8")
+    lines = [ln for ln in text.splitlines() if ln.startswith("python -m mbs ")]
+    assert len(lines) >= 2
+    for ln in lines:
+        args = shlex.split(ln)[3:]
+        if "newmark" in args:
+            args += ["--duration", "0.1"]
+        assert main(args + ["--quiet"]) == 0, ln
+        capsys.readouterr()
