@@ -171,6 +171,13 @@ def test_the_reference_frequency_anchors_the_rubber():
         Scenario(params=Parameters().replace(f_Km=30.0))
     with pytest.raises(ParameterError, match=r"f_Km.*\[1, 500\] Hz"):
         Scenario(params=hyst.params.replace(f_Km=0.5), mount_model="hysteretic")
+    # ignored inputs: plain springs have no loss to anchor, K (1 + i eta) has no reference
+    with pytest.raises(ParameterError, match="f_Km.*eta1 = eta2 = 0.*ignore it"):
+        Scenario(params=Parameters().replace(f_Km=30.0), mount_model="hysteretic")
+    with pytest.raises(ParameterError, match="f_Km = 40 Hz.*causal rubber only"):
+        simulate(at40, engine="spectral")
+    assert simulate(at40, engine="spectral", hysteretic="causal").metrics()["motor1_pitch_acc_rms"] == \
+        pytest.approx(spectral_solve(at40, "causal").metrics()["motor1_pitch_acc_rms"], rel=1e-12)
     # an elastomer design mapped at a fixed reference carries it to the rubber
     over, record = mounts.to_parameters("elastomer", {"Km1": 1e6, "Km2": 1e6, "eta1": 0.3, "eta2": 0.3},
                                         Parameters(), 12.0, mount_model="hysteretic")

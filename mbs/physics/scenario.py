@@ -195,6 +195,11 @@ class Scenario:
         for k, v in etas.items():
             rubber.check_loss_factor(k, v)
         rubber.check_reference_hz("f_Km", self.params.f_Km)
+        if self.params.f_Km != 0.0 and not any(etas.values()):
+            raise ParameterError(
+                f"f_Km = {self.params.f_Km!r} Hz (the rubber's reference frequency) anchors the "
+                f"rubber's loss; with eta1 = eta2 = 0 the hangers are plain springs and would "
+                f"ignore it (give eta1, eta2, or leave f_Km at 0)")
 
     def _check_profile(self):
         """A measured profile (mbs.excitation.measured): read, placed, checked against the run; filtered to
