@@ -52,7 +52,8 @@ def scenario_of(case: dict):
     from mbs.physics import mounts                 # a mount's own variables (eta1, ...) and
     own = {k: params.pop(k) for k in list(params) if k in mounts.MOUNT_ONLY}   # its Cm1, Cm2
     p, _ = mounts.apply(case["mount"], Parameters().replace(**params), own,
-                        case.get("mount_reference", mounts.DEFAULT_REFERENCE))
+                        case.get("mount_reference", mounts.DEFAULT_REFERENCE),
+                        case.get("mount_model", "viscous"))
     return Scenario(params=p, **kw)
 
 
@@ -540,6 +541,7 @@ def _parser() -> argparse.ArgumentParser:
     from mbs.engines import names as engine_names
     from mbs.physics.track import TRACK_OPTIONS
     from mbs.physics.mounts import MOUNT_ONLY, MOUNTS
+    from mbs.physics.rubber import MOUNT_MODELS
     from mbs.physics.vehicle import CARBODY_OPTIONS, MOTOR_OPTIONS, ROTOR_OPTIONS
 
     class Formatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -590,6 +592,9 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--motor-rotor", choices=ROTOR_OPTIONS, default=None,
                     help="default: lumped (the paper's); separate: the rotor on its bearings "
                          "(needed to sweep Kbr, Mr, B0, ...)")
+    ap.add_argument("--mount-model", choices=MOUNT_MODELS, default=None,
+                    help="the motor hangers, as `mbs simulate --mount-model`: viscous (default) "
+                         "or hysteretic (rubber with the loss factors eta1, eta2, docs/mounts.md)")
     ap.add_argument("--mount", choices=MOUNTS, default=None,
                     help="motor mount technology, as `mbs simulate --mount` (default viscous); "
                          "with elastomer or hydraulic, --param may also be eta1, eta2, Ch1, Ch2")
@@ -635,7 +640,8 @@ def base_case(args) -> dict:
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers must be at least 1, got {args.workers}")
     for name in ("dt", "track", "irregularity", "irregularity_scale", "motor", "tread", "carbody",
-                 "carbody_modes", "rotor_speed", "discard", "profile_start", "motor_rotor"):
+                 "carbody_modes", "rotor_speed", "discard", "profile_start", "motor_rotor",
+                 "mount_model"):
         if getattr(args, name) is not None:
             base[name] = getattr(args, name)
     if args.wavelengths is not None:

@@ -176,6 +176,8 @@ def test_the_reference_frequency_anchors_the_rubber():
         Scenario(params=Parameters().replace(f_Km=30.0), mount_model="hysteretic")
     with pytest.raises(ParameterError, match="f_Km = 40 Hz.*causal rubber only"):
         simulate(at40, engine="spectral")
+    with pytest.raises(ParameterError, match="--hysteretic causal.*--mount-model hysteretic only"):
+        simulate(Scenario(track="rigid"), engine="spectral", hysteretic="causal")
     assert simulate(at40, engine="spectral", hysteretic="causal").metrics()["motor1_pitch_acc_rms"] == \
         pytest.approx(spectral_solve(at40, "causal").metrics()["motor1_pitch_acc_rms"], rel=1e-12)
     # an elastomer design mapped at a fixed reference carries it to the rubber
@@ -234,3 +236,19 @@ def test_the_docs_commands_run(capsys):
             args += ["--duration", "0.1"]
         assert main(args + ["--quiet"]) == 0, ln
         capsys.readouterr()
+
+
+def test_the_sweep_runs_rubber_hangers(tmp_path):
+    """`--mount-model hysteretic` on the sweep: an elastomer case's loss factors reach the engine
+    as rubber (the stored metric is the hysteretic scenario's), not as the viscous stand-in."""
+    import json
+    from studies.sweep import main
+    store = tmp_path / "r.jsonl"
+    assert main(["--param", "eta1", "--values", "0.3", "--mount", "elastomer", "--mount-set",
+                 "eta2=0.3", "--mount-model", "hysteretic", "--engine", "spectral", "--workers",
+                 "1", "--store", str(store)]) == 0
+    rec = json.loads(store.read_text().splitlines()[-1])
+    hyst, visc = _hysteretic(0.3, "ballasted")
+    got = rec["metrics"]["motor1_pitch_acc_rms"]
+    assert got == pytest.approx(spectral_solve(hyst).metrics()["motor1_pitch_acc_rms"], rel=1e-9)
+    assert abs(got / spectral_solve(visc).metrics()["motor1_pitch_acc_rms"] - 1) > 0.05

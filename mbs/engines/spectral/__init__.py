@@ -80,6 +80,10 @@ class SpectralEngine(EngineBase):
 
     def run(self, scenario, progress: bool | None = None, hysteretic: str = "exact"):
         """The SpectralResult of ``scenario`` (milliseconds: no progress bar)."""
+        if hysteretic != "exact" and scenario.mount_model != "hysteretic":
+            raise ParameterError(
+                f"--hysteretic {hysteretic}: the rubber hangers' model, with --mount-model "
+                "hysteretic only; the viscous hangers would ignore it")
         f_ref = scenario.params.f_Km
         if scenario.mount_model == "hysteretic" and hysteretic == "exact" and f_ref != 0.0:
             raise ParameterError(
