@@ -324,6 +324,12 @@ def _mounted(args, loaded, overrides: dict):
                 raise ParameterError(f"{option}: applies to --mount elastomer or hydraulic only "
                                      "(the viscous mount has Cm1, Cm2 as parameters: --set); "
                                      "leave it out")
+        if (getattr(args, "mount_model", None) == "hysteretic"
+                and loaded.params.eta1 == 0.0 and loaded.params.eta2 == 0.0):
+            raise ParameterError("--mount-model hysteretic: the hangers have no loss factor "
+                                 "(eta1 = eta2 = 0), so the rubber would be the viscous model; "
+                                 "give --set eta1=... (or --mount elastomer|hydraulic), or leave "
+                                 "it out")
         return loaded
     damping = [k for k in ("Cm1", "Cm2") if k in overrides]
     if damping:
@@ -345,14 +351,15 @@ def _mounted(args, loaded, overrides: dict):
     loaded.mount = record       # the run's record of the mount (Result.inputs["mount"])
     dampers = (f"; dampers Ch1 {record.get('Ch1', 0.0):g}, Ch2 {record.get('Ch2', 0.0):g} N s/m"
                if mount == "hydraulic" else "")
-    if "reference_hz" in record:        # the viscous stand-in: Cm = eta Km / omega_ref
+    if record.get("mount_model") != "hysteretic":     # the viscous stand-in: Cm = eta Km / omega_ref
         loaded.notes.append(
             f"--mount {mount}: Cm1 = {record['Cm1']:.4g}, Cm2 = {record['Cm2']:.4g} N s/m (eta1 "
             f"{record['eta1']:g}, eta2 {record['eta2']:g} at omega_ref {record['reference_hz']:.3g} "
             f"Hz, {record['reference']}{dampers})")
     else:                               # hysteretic: the loss factors themselves
         loaded.notes.append(f"--mount {mount}: rubber hangers, eta1 {record['eta1']:g}, eta2 "
-                            f"{record['eta2']:g} (--mount-model hysteretic){dampers}")
+                            f"{record['eta2']:g} (--mount-model hysteretic), storage Km at "
+                            f"{record['reference_hz']:.3g} Hz ({record['reference']}){dampers}")
     if record.get("defaults"):          # the mount's variables --mount-set did not give
         loaded.notes.append(f"--mount {mount}: not given by --mount-set, so the base design's "
                             + ", ".join(f"{k} {v:g}" for k, v in record["defaults"].items())

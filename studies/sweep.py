@@ -662,6 +662,12 @@ def base_case(args) -> dict:
         except ValueError as exc:               # ParameterError, or a value that is no number
             raise ParameterError(f"--set: {exc}") from None
     mount = args.mount or "viscous"
+    losses = set(base.get("params", {})) | set(args.param or ())
+    if (args.mount_model == "hysteretic" and mount == "viscous"
+            and not losses & {"eta1", "eta2"}):
+        raise ParameterError("--mount-model hysteretic: no case gives the hangers a loss factor "
+                             "(eta1, eta2 by --set or --param, or --mount elastomer|hydraulic), "
+                             "so the rubber would be the viscous model; leave it out")
     if mount == "viscous" and (args.mount_set or args.mount_reference is not None):
         raise ParameterError("--mount-set, --mount-reference: apply to --mount elastomer or "
                              "hydraulic only; leave them out")

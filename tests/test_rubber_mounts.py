@@ -252,3 +252,14 @@ def test_the_sweep_runs_rubber_hangers(tmp_path):
     got = rec["metrics"]["motor1_pitch_acc_rms"]
     assert got == pytest.approx(spectral_solve(hyst).metrics()["motor1_pitch_acc_rms"], rel=1e-9)
     assert abs(got / spectral_solve(visc).metrics()["motor1_pitch_acc_rms"] - 1) > 0.05
+
+
+def test_rubber_hangers_without_loss_are_refused_where_asked_for(tmp_path, capsys):
+    """--mount-model hysteretic with no loss factor anywhere would run the viscous model."""
+    from mbs.cli import main as cli_main
+    from studies.sweep import main as sweep_main
+    assert cli_main(["simulate", "--engine", "spectral", "--mount-model", "hysteretic"]) == 2
+    assert "--mount-model hysteretic: the hangers have no loss factor" in capsys.readouterr().err
+    assert sweep_main(["--param", "Km1", "--values", "1e6", "2e6", "--mount-model", "hysteretic",
+                       "--engine", "spectral", "--store", str(tmp_path / "s.jsonl")]) == 2
+    assert "no case gives the hangers a loss factor" in capsys.readouterr().err

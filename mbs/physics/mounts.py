@@ -204,10 +204,11 @@ def to_parameters(mount: str, design: dict, base, reference=DEFAULT_REFERENCE,
         # reference frequency the base parameters give (f_Km) is kept
         given = float(getattr(base, "f_Km", 0.0))
         f_Km = given if reference == "pitch" else float(f)
+        label = reference
         if reference == "pitch" and given:
-            f, clamped = given, False
+            f, clamped, label = given, False, "f_Km"
         record = {"technology": mount, "mount_model": "hysteretic", "eta1": eta1, "eta2": eta2,
-                  "reference": reference, "reference_hz": float(f), "reference_clamped": bool(clamped),
+                  "reference": label, "reference_hz": float(f), "reference_clamped": bool(clamped),
                   "Cm1": Ch1 if mount == "hydraulic" else 0.0, "Cm2": Ch2 if mount == "hydraulic" else 0.0}
         if mount == "hydraulic":
             record.update(Ch1=Ch1, Ch2=Ch2)
