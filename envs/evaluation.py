@@ -153,9 +153,21 @@ class Conditions:
         "Km1": 2e6}`` changes one variable."""
         return mounts.base_design(self.mount, self.template.params)
 
+    def check_rubber(self) -> None:
+        """Refuses rubber hangers (template mount_model "hysteretic") over the viscous design
+        space when the template gives no loss factor: the rubber would be the viscous model."""
+        p = self.template.params
+        if (self.mount == "viscous" and self.template.mount_model == "hysteretic"
+                and p.eta1 == 0.0 and p.eta2 == 0.0):
+            raise ParameterError(
+                "mount_model='hysteretic' with mount='viscous': the designs have no loss factor "
+                "(eta1 = eta2 = 0 in the template), so the rubber would be the viscous model; use "
+                "mount='elastomer' or 'hydraulic', or give the template's eta1, eta2")
+
     def mount_parameters(self, design: dict) -> tuple[dict, dict]:
         """(parameter overrides, the mount's record) of a design in this design space's variables
         (all of them: a design that lacks one is refused, ParameterError)."""
+        self.check_rubber()
         return mounts.to_parameters(self.mount, design, self.template.params, self.mount_reference,
                                     self.template.mount_model)
 

@@ -432,6 +432,7 @@ class MotorSuspensionEnv(gym.Env):
         self._speed_range = None if self.speeds is None else tuple(float(v) for v in speed_range)
         self.conditions = _env_conditions(scenario, params, preset, params_file, self.speeds,
                                           condition_kwargs)
+        self.conditions.check_rubber()
         for speed in (self.speeds if self.speeds is not None else ()):
             self.conditions.with_template(speed_kmh=float(speed))   # checks each speed now
         # the design space's variables no action sets: the base design's, held in every step

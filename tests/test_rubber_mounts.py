@@ -263,3 +263,21 @@ def test_rubber_hangers_without_loss_are_refused_where_asked_for(tmp_path, capsy
     assert sweep_main(["--param", "Km1", "--values", "1e6", "2e6", "--mount-model", "hysteretic",
                        "--engine", "spectral", "--store", str(tmp_path / "s.jsonl")]) == 2
     assert "no case gives the hangers a loss factor" in capsys.readouterr().err
+
+
+def test_rubber_over_the_viscous_space_without_loss_is_refused_by_evaluate_and_the_env():
+    import gymnasium as gym
+    import envs
+    from envs import base_design, evaluate
+    tpl = Scenario(track="rigid", mount_model="hysteretic")
+    with pytest.raises(ParameterError, match="mount_model='hysteretic' with mount='viscous'"):
+        evaluate(base_design(scenario=tpl), scenario=tpl, engine="spectral")
+    with pytest.raises(ParameterError, match="mount_model='hysteretic' with mount='viscous'"):
+        gym.make("MotorSuspension-v0", engine="spectral", mount_model="hysteretic")
+    # with the template's loss factors, the viscous space's designs are rubber with dampers
+    lossy = tpl.replace(params=tpl.params.replace(eta1=0.2, eta2=0.2))
+    plain = Scenario(track="rigid")
+    a = evaluate(base_design(scenario=lossy), scenario=lossy, engine="spectral", all_metrics=True)
+    b = evaluate(base_design(scenario=plain), scenario=plain, engine="spectral", all_metrics=True)
+    assert a.metrics["motor1_pitch_acc_rms"] < 0.9 * b.metrics["motor1_pitch_acc_rms"]
+    assert envs is not None
