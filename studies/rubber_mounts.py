@@ -32,9 +32,10 @@ import os
 
 import numpy as np
 
-from mbs import Parameters, Scenario, simulate
+from mbs import ParameterError, Parameters, Scenario, simulate
 from mbs.engines.spectral.api import paired_rms, solve as spectral_solve
 from mbs.physics import mounts, rubber
+from mbs.util.fileio import writable_folder
 from mbs.util.progress import progress_bar
 from studies.report import markdown_table
 
@@ -174,6 +175,16 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=4.0, help="Newmark run length (s)")
     args = ap.parse_args(argv)
     etas = tuple(args.eta or ETAS)
+    try:
+        mounts.check_loss_factor("--eta", list(etas))
+    except ParameterError as exc:
+        ap.error(str(exc))
+    if not (math.isfinite(args.duration) and args.duration > 0.5):
+        ap.error(f"--duration must be a number of seconds above 0.5 (the discarded start), "
+                 f"got {args.duration}")
+    why = writable_folder(args.out) if args.out else None
+    if why:
+        ap.error(f"--out {args.out}: cannot write there ({why})")
     if args.fit or not args.out:
         for eta in etas:
             print_fit(eta)

@@ -15,7 +15,7 @@ from tqdm import tqdm
 from envs.objective import Objective
 from mbs import Parameters
 from mbs.physics import mounts
-from mbs.util.fileio import atomic_write
+from mbs.util.fileio import atomic_write, writable_folder
 from studies.report import machine
 from studies.tradeoffs import common, hysteretic, nominal, robust, time_domain, viscous
 from studies.tradeoffs.common import (CONSTRAINTS, DAMPER_COST, MOTOR_OBJECTIVE, PENALTY, QUICK_NOTE,
@@ -80,7 +80,9 @@ def main(argv=None):
     args = parser().parse_args(argv)
     cfg = config(args.quick)
     tag = "QUICK RUN - " if args.quick else ""
-    os.makedirs(args.out, exist_ok=True)
+    why = writable_folder(args.out)                # refused before the study, not after
+    if why:
+        raise SystemExit(f"--out {args.out}: cannot write there ({why})")
     t0 = time.perf_counter()
     p = Parameters()
     sp = spaces()

@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from envs.objective import Objective
 from mbs.physics import mounts
-from mbs.util.fileio import atomic_path, atomic_write, read_or_none
+from mbs.util.fileio import atomic_path, atomic_write, read_or_none, writable_folder
 from studies.report import machine, markdown_table
 from studies.tradeoffs import cli, common, nominal
 from studies.tradeoffs.common import (CONSTRAINTS, DAMPER_COST, MOTOR_OBJECTIVE, PENALTY, Evaluator,
@@ -223,6 +223,9 @@ def main(argv=None) -> RubberResults:
     bad = [v for v in speeds if not 0.0 < v <= 600.0]
     if bad:
         raise SystemExit(f"--speeds: each must lie in (0, 600] km/h, got {bad}")
+    why = writable_folder(args.out)                # refused before the searches, not after
+    if why:
+        raise SystemExit(f"--out {args.out}: cannot write there ({why})")
     budget = cli.config(args.quick).cma
     reductions = []
     if set(speeds) != set(study):
