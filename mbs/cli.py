@@ -416,16 +416,6 @@ def _check_output(option: str, path: str | None, suffixes: tuple) -> None:
         raise ParameterError(f"{option}: {path!r} cannot be written: {why}")
 
 
-def _same_file(a: str, b: str) -> bool:
-    """Whether two names reach one file: by device and inode where both exist (symlinks, hard
-    links, sub/../), else by their resolved paths."""
-    import os
-    try:
-        return os.path.samefile(a, b)
-    except OSError:
-        return os.path.realpath(a) == os.path.realpath(b)
-
-
 def _input_paths(inputs) -> list[tuple[str, str]]:
     """(option, path) of the given inputs; an option may give a list of paths."""
     out = []
@@ -444,7 +434,7 @@ def _check_outputs(*specs, inputs=()) -> None:
     not regular files (a FIFO would block forever) are refused too."""
     import os
 
-    from .util.fileio import check_input, output_kind
+    from .util.fileio import check_input, output_kind, same_file
     given = _input_paths(inputs)
     for option, path in given:
         check_input(path, option)
@@ -454,7 +444,7 @@ def _check_outputs(*specs, inputs=()) -> None:
         if path is None or output_kind(path) == "through":
             continue
         for in_option, in_path in given:
-            if _same_file(path, in_path):
+            if same_file(path, in_path):
                 raise ParameterError(
                     f"{option} {path!r} is the input {in_option} {in_path!r}: writing it would "
                     "destroy the input; give the output another name")

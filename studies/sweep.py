@@ -248,6 +248,18 @@ def _check_same_file(path, store) -> None:
                          "the old file); run the sweep again to compute them into the store")
 
 
+def check_store_apart(store, inputs) -> None:
+    """Refuses a store that is one of the sweep's input files ((option, path), compared by
+    device and inode, so also through links): appending records would destroy the input."""
+    from mbs import ParameterError
+    from mbs.util.fileio import same_file
+    for option, path in inputs:
+        if same_file(store, path):
+            raise ParameterError(f"--store {str(store)!r} is the input {option} {str(path)!r}: "
+                                 "the sweep's records would be written into it; give the store "
+                                 "another name")
+
+
 def _check_store(path) -> None:
     """Refuse, before any work, a store that cannot be written, or whose folder cannot (the
     store is rewritten in place by ``prune_store`` through a temporary file next to it)."""
@@ -714,6 +726,8 @@ def main(argv=None) -> int:
                  f"{len(args.values)} --values)")
     from mbs import ParameterError
     try:
+        check_store_apart(args.store, [("--params", f) for f in args.params or ()]
+                          + [("--profile", args.profile)] * (args.profile is not None))
         base = base_case(args)
         cases = grid(base, list(zip(args.param, args.values)))
         check_cases(cases)

@@ -161,3 +161,21 @@ def test_sweep_takes_presets_files_and_profiles_as_simulate_does(tmp_path, capsy
     assert main(["--param", "Km1", "--values", "1e6", "--store", str(tmp_path / "t.jsonl"),
                  "--profile", str(prof), "--seed", "3"]) == 2
     assert "--seed" in capsys.readouterr().err
+
+
+def test_the_store_is_never_an_input_of_the_sweep(tmp_path, capsys):
+    """--store naming a --params file (directly or through a link) is refused before any case
+    runs, and the file is left as it was."""
+    import os
+    from mbs.cli import main as cli_main
+    from studies.sweep import main
+    params = tmp_path / "p.toml"
+    assert cli_main(["params", "--export", str(params)]) == 0
+    before = params.read_bytes()
+    os.symlink(params, tmp_path / "link.jsonl")
+    for store in (params, tmp_path / "link.jsonl"):
+        capsys.readouterr()
+        assert main(["--param", "Km1", "--values", "1e6", "--engine", "spectral", "--params",
+                     str(params), "--store", str(store)]) == 2
+        assert "is the input --params" in capsys.readouterr().err
+        assert params.read_bytes() == before

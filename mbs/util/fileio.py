@@ -194,6 +194,15 @@ def read_or_none(path, load, what: str = "file"):
         return None
 
 
+def same_file(a, b) -> bool:
+    """Whether two names reach one file: by device and inode where both exist (symlinks, hard
+    links, sub/../), else by their resolved paths."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
+
+
 def writable_folder(folder) -> str | None:
     """None if files can be created in ``folder`` (made if missing), else the reason."""
     folder = Path(folder)
