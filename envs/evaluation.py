@@ -163,6 +163,12 @@ class Conditions:
                 "mount_model='hysteretic' with mount='viscous': the designs have no loss factor "
                 "(eta1 = eta2 = 0 in the template), so the rubber would be the viscous model; use "
                 "mount='elastomer' or 'hydraulic', or give the template's eta1, eta2")
+        if (self.template.mount_model == "hysteretic" and _engines.get(self.engine).name == "spectral"
+                and (self.mount_reference != mounts.DEFAULT_REFERENCE or p.f_Km != 0.0)):
+            raise ParameterError(
+                f"mount_reference={self.mount_reference!r} / f_Km: the rubber's reference "
+                "frequency anchors the causal rubber of the time-domain engines; the spectral "
+                "engine's K (1 + i eta) has none and would ignore it (leave it at 'pitch')")
 
     def mount_parameters(self, design: dict) -> tuple[dict, dict]:
         """(parameter overrides, the mount's record) of a design in this design space's variables

@@ -274,6 +274,13 @@ def test_rubber_over_the_viscous_space_without_loss_is_refused_by_evaluate_and_t
         evaluate(base_design(scenario=tpl), scenario=tpl, engine="spectral")
     with pytest.raises(ParameterError, match="mount_model='hysteretic' with mount='viscous'"):
         gym.make("MotorSuspension-v0", engine="spectral", mount_model="hysteretic")
+    # the rubber's reference frequency on the spectral engine's K (1 + i eta), which has none
+    design = {"Km1": 1e6, "Km2": 1e6, "eta1": 0.3, "eta2": 0.3}
+    with pytest.raises(ParameterError, match="mount_reference='bounce'.*would ignore it"):
+        evaluate(design, scenario=tpl, engine="spectral", mount="elastomer", mount_reference="bounce")
+    nm = evaluate(design, scenario=tpl.replace(duration=0.2, discard=0.0), engine="newmark",
+                  mount="elastomer", mount_reference="bounce")
+    assert nm.inputs["mount"]["reference"] == "bounce" and nm.inputs["params"]["f_Km"] > 10
     # with the template's loss factors, the viscous space's designs are rubber with dampers
     lossy = tpl.replace(params=tpl.params.replace(eta1=0.2, eta2=0.2))
     plain = Scenario(track="rigid")
