@@ -52,6 +52,13 @@ def _matvec(A, x, out):
         out[i] = acc
 
 
+def workspace(nv: int, nt: int, n_tau: int) -> tuple:
+    """The march's scratch arrays for nv vehicle and nt track coordinates, as five arrays: a
+    caller keeps one and passes it to every _march call instead of allocating per call."""
+    return (np.zeros((9, nt)), np.zeros((4, n_tau)), np.zeros((3, nv)), np.zeros((10, 4)),
+            np.zeros((2, 3)))
+
+
 @numba.njit(cache=True, fastmath=FAST)
 def _march(n0, n1, c, t, zv, xi, shifts,
            Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
@@ -59,7 +66,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
            has_contact, G, tol,
            qv, vv, av, qt, vt, at, P,
            out_q, out_v, out_a, out_P, out_zr,
-           Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F):
+           Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F, wt, E, wv, w4, w3):
     """Advance from step n0 to n1. Returns n1 on success, else the step that failed.
 
     Vehicle: x_v = Kv_eff^-1 (f(t) + M (..) + C (..)) with Av = Kv_eff^-1 M, Bv = Kv_eff^-1 C,
@@ -72,33 +79,9 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     over the step, f <- Eb f + gb (e_{n+1} - e_n); their known part enters the right-hand side
     through Rv = Kv_eff^-1 Wh^T, the tangent gb is in Kv_eff. out_F: each hanger's force beyond
     k (w . x) + c (w . v), sum fb - soft (e - e0).
+    Scratch arrays (``workspace``, kept by the caller between calls): wt (9, nt), E (4, n_tau),
+    wv (3, nv), w4 (10, 4), w3 (2, 3).
     """
-    return _march_ws(n0, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
-                     L, mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
-                     qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
-                     Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F,
-                     np.zeros((9, qt.shape[0])), np.zeros((4, inv.tau.shape[0])),
-                     np.zeros((3, qv.shape[0])), np.zeros((10, 4)), np.zeros((2, 3)))   # workspace()
-
-
-def workspace(nv: int, nt: int, n_tau: int) -> tuple:
-    """The march's scratch arrays for nv vehicle and nt track coordinates, as five arrays: a
-    caller stepping in short chunks keeps one and passes it to _march_ws instead of
-    allocating per call."""
-    return (np.zeros((9, nt)), np.zeros((4, n_tau)), np.zeros((3, nv)), np.zeros((10, 4)),
-            np.zeros((2, 3)))
-
-
-@numba.njit(cache=True, fastmath=FAST)
-def _march_ws(n0, n1, c, t, zv, xi, shifts,
-              Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
-              L, mode_scale, inv, S_rail, S_dst,
-              has_contact, G, tol,
-              qv, vv, av, qt, vt, at, P,
-              out_q, out_v, out_a, out_P, out_zr,
-              Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F, wt, E, wv, w4, w3):
-    """_march with its scratch arrays (``workspace``): wt (9, nt), E (4, n_tau), wv (3, nv),
-    w4 (10, 4), w3 (2, 3)."""
     a0, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
     Z, xt, xc, work, f_rail = wt[0:4], wt[4], wt[5], wt[6:8], wt[8]   # Z: rail modes at the wheels
     xv, pv, tmp = wv[0], wv[1], wv[2]
@@ -288,13 +271,14 @@ def solve(model: CoupledModel, progress: bool = True):
     ladder_args = (np.ascontiguousarray(lad.Wh), np.ascontiguousarray(Kv_inv @ lad.Wh.T), lad.Eb,
                    lad.gb, lad.soft, lad.e0, np.zeros_like(lad.Eb), lad.e0.copy(), out_F)
     tol = 1e-9 * model.G * model.P0 ** (2 / 3)
+    ws = workspace(nv, qt.shape[0], inv.tau.shape[0])
     with progress_bar(n, "newmark", progress) as bar:
         for n0 in range(0, n, CHUNK):
             n1 = min(n, n0 + CHUNK)
             done = _march(n0, n1, c, model.t, model.zv, model.xi, model.shifts,
                           *vehicle_args, model.unbalance, sc.omega, wheel, Gv, Hv, *track_args,
                           model.has_contact, model.G, tol, qv, vv, av, qt, vt, at, P,
-                          out_q, out_v, out_a, out_P, out_zr, *ladder_args)
+                          out_q, out_v, out_a, out_P, out_zr, *ladder_args, *ws)
             if done != n1:
                 raise SolverError(
                     "Newmark step failed (contact iteration did not converge or the state became "

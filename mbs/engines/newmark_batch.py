@@ -108,9 +108,9 @@ class NewmarkBatch:
         self.sensors = np.zeros((n, N_SENSORS))
         self.msq = np.zeros((n, 4))
         self._done = np.zeros(n, dtype=np.int64)
-        # each slot's scratch arrays of the march (per slot for the threads, which run slots at
-        # once; the serial loop reuses slot 0's, which stay in cache)
-        self._ws = tuple(np.zeros((n,) + w.shape) for w in tp._ws)
+        # the march's scratch arrays: one per slot for the threads, which run slots at once;
+        # the serial loop reuses one, which stays in cache
+        self._ws = tuple(np.zeros((n if self.threads > 1 else 1,) + w.shape) for w in tp._ws)
         self._u0 = np.zeros((n, N_DAMPERS))
         self.loaded = np.zeros(n, dtype=bool)
         self._entry = None

@@ -207,11 +207,11 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
             stale[0] = False
         elif active:
             _matvec(Kinv, f_load, gv)
-        done = newmark._march_ws(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
-                                 wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
-                                 tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
-                                 no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f,
-                                 ws_t, ws_e, ws_v, ws_4, ws_3)
+        done = newmark._march(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
+                              wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
+                              tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
+                              no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f,
+                              ws_t, ws_e, ws_v, ws_4, ws_3)
         if done != n1:
             return done
         for k in range(n + 1, n1 + 1):
