@@ -175,3 +175,18 @@ def test_controllers_velocity_estimate_and_actions():
         est, true = np.array(est)[50:], np.array(true)[50:]     # after the leak's start-up
         for h in range(8):
             assert np.corrcoef(est[:, h], true[:, h])[0, 1] > 0.95
+
+
+def test_an_episode_result_keeps_its_run_after_the_next_reset():
+    """episode_result() holds copies: the next episode, which the stepper writes over the same
+    history arrays, leaves an earlier Result as it was."""
+    env = gym.make("MotorSuspensionControl-v0", episode_s=0.1, settle_s=0.05)
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    first = env.unwrapped.episode_result()
+    P, x = first.P.copy(), first.x.copy()
+    env.reset(seed=2)
+    for _ in range(40):
+        env.step(env.action_space.sample())
+    assert np.array_equal(first.P, P) and np.array_equal(first.x, x)

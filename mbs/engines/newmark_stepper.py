@@ -323,6 +323,20 @@ class StepperState:
         """(steps + 1, 8) the active hanger forces (lagged), N, per step so far."""
         return self.out_u[:self.n + 1]
 
+    def result(self, start: float | None = None) -> Result:
+        """The Result of the run so far (engine ``ENGINE``), as ``simulate`` gives it: from t = 0
+        to the step reached; the whole run when it is complete. It holds copies of the
+        histories, which the next episode after a reset overwrites."""
+        import copy
+        model = self.model
+        if self.n < self.n_total:
+            k = self.n + 1
+            model = copy.copy(model)
+            model.t, model.zv = model.t[:k], model.zv[:k]
+            model.scenario = self.scenario.replace(duration=self.n * self.dt)
+        return make_result(model, self.ENGINE, *[x.copy() for x in self.histories()],
+                           start if start is not None else time.perf_counter())
+
 
 class NewmarkStepper(StepperState):
     """The Newmark engine for one Scenario, advanced in chunks with the hanger dampers'
@@ -335,6 +349,8 @@ class NewmarkStepper(StepperState):
         chunk = st.advance(4, np.full(8, 2e3))        # 2 ms with every damper at 2 kN s/m
         res = st.result()                            # the Result from t = 0 to the step reached
     """
+
+    ENGINE = "newmark"
 
     def __init__(self, scenario: Scenario, model=None):
         if scenario.motor != "elastic":
@@ -546,16 +562,3 @@ class NewmarkStepper(StepperState):
         return (self.out_q[:k], self.out_v[:k], self.out_a[:k], self.out_P[:k], self.out_zr[:k])
 
 
-    def result(self, start: float | None = None) -> Result:
-        """The Result of the run so far (engine "newmark"), as ``simulate`` gives it: from t = 0
-        to the step reached; the whole run when it is complete."""
-        import copy
-        model = self.model
-        if self.n < self.n_total:
-            k = self.n + 1
-            model = copy.copy(model)
-            model.t, model.zv = model.t[:k], model.zv[:k]
-            model.scenario = self.scenario.replace(duration=self.n * self.dt)
-        res = make_result(model, "newmark", *self.histories(),
-                          start if start is not None else time.perf_counter())
-        return res

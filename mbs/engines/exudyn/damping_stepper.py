@@ -13,16 +13,13 @@ a new Exudyn system and stops the previous solve.
 """
 from __future__ import annotations
 
-import copy
 import math
 import queue
 import threading
-import time
 import weakref
 
 import numpy as np
 
-from ...analysis.results import make_result
 from ...util.errors import ParameterError, SolverError
 from ..newmark_stepper import (HANGERS, N_DAMPERS, N_SENSORS, Chunk, NewmarkStepper, StepperState,
                                _chunk_outputs, _lag_block)
@@ -51,6 +48,8 @@ def _stop_solve(ctl: _SolveControl, thread: threading.Thread, system) -> None:
 
 
 class ExudynDampingStepper(StepperState):
+    ENGINE = "exudyn"
+
     def __init__(self, scenario, model=None):
         # the geometry, passive coefficients and built model: those of the Newmark stepper
         self._geo = NewmarkStepper(scenario, model)
@@ -176,17 +175,6 @@ class ExudynDampingStepper(StepperState):
     def histories(self):
         h, k = self.system._hist, self.n + 1
         return h["q"][:k], h["v"][:k], h["a"][:k], h["P"][:k], h["zr"][:k]
-
-    def result(self, start: float | None = None):
-        """The Result of the run so far (engine "exudyn"), from t = 0."""
-        model = self.model
-        if self.n < self.n_total:
-            k = self.n + 1
-            model = copy.copy(model)
-            model.t, model.zv = model.t[:k], model.zv[:k]
-            model.scenario = self.scenario.replace(duration=self.n * self.dt)
-        return make_result(model, "exudyn", *[x.copy() for x in self.histories()],
-                           start if start is not None else time.perf_counter())
 
     def close(self) -> None:
         self._stop()
