@@ -178,15 +178,15 @@ def test_controllers_velocity_estimate_and_actions():
 
 
 def test_an_episode_result_keeps_its_run_after_the_next_reset():
-    """episode_result() holds copies: the next episode, which the stepper writes over the same
-    history arrays, leaves an earlier Result as it was."""
+    """episode_result() holds copies: the next episode on the same realisation, which the env's
+    stepper writes over the same history arrays, leaves an earlier Result as it was."""
     env = gym.make("MotorSuspensionControl-v0", episode_s=0.1, settle_s=0.05)
     env.reset(seed=1)
     for _ in range(5):
         env.step(env.action_space.sample())
     first = env.unwrapped.episode_result()
     P, x = first.P.copy(), first.x.copy()
-    env.reset(seed=2)
+    env.reset(seed=1)
     for _ in range(40):
         env.step(env.action_space.sample())
     assert np.array_equal(first.P, P) and np.array_equal(first.x, x)
