@@ -46,7 +46,6 @@ from .receptance import (RECEPTANCE_DT, RECEPTANCE_LENGTH, RECEPTANCE_POSITIONS,
                          RECEPTANCE_RESOLUTION, RECEPTANCE_VERSION, _MEMORY, Receptance, cache_dir,
                          cache_info, clear_cache, track_receptance)
 from .result import SpectralResult
-from ...util.errors import ParameterError
 from .system import HYSTERETIC_OPTIONS, LinearSystem, solve_batch
 from ..protocol import EngineBase, Option, Refusal
 
@@ -80,16 +79,6 @@ class SpectralEngine(EngineBase):
 
     def run(self, scenario, progress: bool | None = None, hysteretic: str = "exact"):
         """The SpectralResult of ``scenario`` (milliseconds: no progress bar)."""
-        if hysteretic != "exact" and scenario.mount_model != "hysteretic":
-            raise ParameterError(
-                f"--hysteretic {hysteretic}: the rubber hangers' model, with --mount-model "
-                "hysteretic only; the viscous hangers would ignore it")
-        f_ref = scenario.params.f_Km
-        if scenario.mount_model == "hysteretic" and hysteretic == "exact" and f_ref != 0.0:
-            raise ParameterError(
-                f"f_Km = {f_ref:g} Hz (the rubber's reference frequency, from --set or "
-                "--mount-reference) acts on the causal rubber only: K (1 + i eta) has none; give "
-                "--hysteretic causal or fitted, or leave f_Km at 0")
         return solve(scenario, hysteretic)
 
 

@@ -249,6 +249,23 @@ def _check_designs(Kp: np.ndarray, values: np.ndarray, symbols: tuple, p) -> Non
 HYSTERETIC_OPTIONS = ("exact", "causal", "fitted")
 
 
+def check_hysteretic(sc: Scenario, kind: str) -> None:
+    """Refuses a rubber model the scenario would ignore: the causal rubber or its ladder on
+    viscous hangers, and a rubber reference frequency f_Km with K (1 + i eta), which has none."""
+    if kind not in HYSTERETIC_OPTIONS:
+        raise ParameterError(f"hysteretic must be one of {HYSTERETIC_OPTIONS}, got {kind!r}")
+    if kind != "exact" and sc.mount_model != "hysteretic":
+        raise ParameterError(
+            f"--hysteretic {kind}: the rubber hangers' model, with --mount-model hysteretic "
+            "only; the viscous hangers would ignore it")
+    f_ref = sc.params.f_Km
+    if sc.mount_model == "hysteretic" and kind == "exact" and f_ref != 0.0:
+        raise ParameterError(
+            f"f_Km = {f_ref:g} Hz (the rubber's reference frequency, from --set or "
+            "--mount-reference) acts on the causal rubber only: K (1 + i eta) has none; give "
+            "--hysteretic causal or fitted, or leave f_Km at 0")
+
+
 class _Rubber:
     """Rubber hangers (mount_model "hysteretic") of a stack of designs: hanger i's stiffness is
     Km_i g_i(w), g_i = 1 + i eta_i ("exact"), the causal constant-loss rubber of eta_i anchored
@@ -258,8 +275,6 @@ class _Rubber:
 
     def __init__(self, sc: Scenario, values: np.ndarray, symbols: tuple, lin: LinearVehicle,
                  kind: str):
-        if kind not in HYSTERETIC_OPTIONS:
-            raise ParameterError(f"hysteretic must be one of {HYSTERETIC_OPTIONS}, got {kind!r}")
         p = sc.params
         get = lambda s: (values[:, symbols.index(s)] if s in symbols  # noqa: E731
                          else np.full(values.shape[0], float(getattr(p, s))))
@@ -326,6 +341,7 @@ class LinearSystem:
         self.kH = kH = contact.linearised_stiffness(p.wheel_load(sc.motor_rotor == "separate"), G) if lin.has_wheels else 0.0
         self.Kp = K + kH * (W.T @ W)[None]
         _check_designs(self.Kp, values, symbols, p)
+        check_hysteretic(sc, hysteretic)
         self.rubber = _Rubber(sc, values, symbols, lin, hysteretic) if sc.mount_model == "hysteretic" else None
         # the modes: of the viscous hangers, or of the rubber's equivalent viscous damping at the
         # mount's reference frequency (they only place the quadrature's panels then: the
