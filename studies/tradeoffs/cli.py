@@ -149,8 +149,7 @@ def write_outputs(out: str, results: Results, plots: Plots, tag: str) -> str:
     robust.plot_robust(os.path.join(out, "robust.png"), results.robust.per_space, tag)
     hysteretic.plot_hysteretic(os.path.join(out, "hysteretic.png"),
                                [plots.gaps[0]] + [g for g in plots.gaps[1:] if g.gap.speed == 250.0][:1], tag)
-    with atomic_write(os.path.join(out, "results.json"), "w") as f:
-        f.write(results.dumps())
+    results.save(os.path.join(out, "results.json"))
     md = report(results)
     with atomic_write(os.path.join(out, "recommended.md"), "w") as f:
         f.write(md)

@@ -195,8 +195,7 @@ def write_outputs(out: str, res: RubberResults) -> str:
     tag = "QUICK RUN - " if res.quick else ""
     with atomic_path(os.path.join(out, "optima.png")) as tmp:
         plot(tmp, res, tag)
-    with atomic_write(os.path.join(out, "results.json"), "w") as f:
-        f.write(res.dumps())
+    res.save(os.path.join(out, "results.json"))
     md = report(res)
     with atomic_write(os.path.join(out, "optima.md"), "w") as f:
         f.write(md)

@@ -128,6 +128,29 @@ class Record:
 
 
 # --- the parts ----------------------------------------------------------------------------------
+class ResultsFile(Record):
+    """A record that is a whole results.json: its text and its reading back."""
+
+    def dumps(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+    def save(self, path: str) -> None:
+        """Writes ``dumps()`` to ``path`` atomically (a reader never sees half a file)."""
+        from mbs.util.fileio import atomic_write
+        with atomic_write(path, "w") as f:
+            f.write(self.dumps())
+
+    @classmethod
+    def load(cls, path: str):
+        """The results of a results.json; SchemaError naming the file and the field."""
+        with open(path) as f:
+            data = json.load(f)
+        try:
+            return cls.from_dict(data)
+        except SchemaError as e:
+            raise SchemaError(f"{path}: {e}") from None
+
+
 @dataclass
 class Config(Record):
     """The run's sizes (``--quick`` or the full run)."""
@@ -364,7 +387,7 @@ class WallTimes(Record):
 
 
 @dataclass
-class Results(Record):
+class Results(ResultsFile):
     """Everything results.json holds."""
     quick: bool
     note: str
@@ -382,19 +405,6 @@ class Results(Record):
     hysteretic: list[HystereticGap]
     wall_s: WallTimes
     time_domain: list[TimeDomainRun]
-
-    def dumps(self) -> str:
-        return json.dumps(self.to_dict(), indent=1)
-
-    @classmethod
-    def load(cls, path: str) -> "Results":
-        """The results of a results.json; SchemaError naming the file and the field."""
-        with open(path) as f:
-            data = json.load(f)
-        try:
-            return cls.from_dict(data)
-        except SchemaError as e:
-            raise SchemaError(f"{path}: {e}") from None
 
 
 # --- the elastomer and hydraulic optima with hysteretic rubber (studies.tradeoffs.rubber) ----
@@ -419,7 +429,7 @@ class PublishedCheck(Record):
 
 
 @dataclass
-class RubberResults(Record):
+class RubberResults(ResultsFile):
     """Everything the rerun's results.json holds."""
     quick: bool
     note: str
@@ -440,15 +450,3 @@ class RubberResults(Record):
     machine: str                                # cores and load when the run started
     machine_end: str                            # ... and when it ended
     wall_s: float                               # s
-
-    def dumps(self) -> str:
-        return json.dumps(self.to_dict(), indent=1)
-
-    @classmethod
-    def load(cls, path: str) -> "RubberResults":
-        with open(path) as f:
-            data = json.load(f)
-        try:
-            return cls.from_dict(data)
-        except SchemaError as e:
-            raise SchemaError(f"{path}: {e}") from None
