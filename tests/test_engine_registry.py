@@ -60,7 +60,8 @@ def test_options_are_checked_against_the_engine(fresh_registry):
     with pytest.raises(ParameterError, match="tolerance= is not an option of engine 'newmark'"):
         simulate(SHORT, "newmark", tolerance=1e-3)
     assert engines.resolve_options("exudyn", {"newton": "exudyn"}) == {
-        "newton": "exudyn", "kinematics": "exact", "sensors_dir": None, "solution_file": None}
+        "newton": "exudyn", "kinematics": "exact", "contact": "object", "sensors_dir": None,
+        "solution_file": None}
 
 
 class _Recorder(engines.EngineBase):

@@ -73,3 +73,24 @@ def test_solve_static_on_the_connector_system_keeps_the_equilibrium():
     # the reference configuration is the static equilibrium (1e-9 m / rad, issue 36)
     assert np.abs(sd.GetODE2Coordinates() - x0).max() < 1e-9
     system.release()
+
+
+def test_simulate_and_the_command_line_run_the_connector_contact(capsys):
+    sc = SC.replace(duration=0.02)
+    from mbs.util.blas import single_thread
+    with single_thread():               # as simulate runs: one BLAS thread, the same roundoff
+        ref = build_system(sc, contact="connector").solve(progress=False)
+    res = simulate(sc, engine="exudyn", contact="connector", progress=False)
+    assert (res.inputs["contact"], res.inputs["newton"]) == ("connector", "exudyn")
+    np.testing.assert_array_equal(res.P, ref.P)     # the same items, the same Newton
+    np.testing.assert_array_equal(res.x, ref.x)
+    assert simulate(sc, engine="exudyn", progress=False).inputs["newton"] == "accelerated"
+    # the accelerated update cannot treat the constraint's multipliers: refused, not replaced
+    with pytest.raises(ParameterError, match="newton='accelerated' with contact='connector'"):
+        simulate(sc, engine="exudyn", contact="connector", newton="accelerated")
+    with pytest.raises(ParameterError, match="contact= selects the exudyn engine"):
+        simulate(sc, engine="newmark", contact="connector")
+    from mbs.cli import main
+    assert main(["simulate", "--engine", "newmark", "--contact", "connector",
+                 "--duration", "0.02"]) == 2
+    assert "--contact applies to the exudyn engine only" in capsys.readouterr().err

@@ -51,7 +51,7 @@ def _parse(version: str) -> tuple:
 
 _exudyn()
 
-from .system import (ABSOLUTE_TOLERANCE, KINEMATICS, NEWTON_OPTIONS, AcceleratedNewtonUnavailable,  # noqa: E402
+from .system import (ABSOLUTE_TOLERANCE, CONTACT_OPTIONS, KINEMATICS, NEWTON_OPTIONS, AcceleratedNewtonUnavailable,  # noqa: E402
                      ExudynSystem, residual_resolution)
 
 
@@ -95,10 +95,13 @@ class ExudynEngine(EngineBase):
     suspension elements, and two outputs Exudyn writes itself (sensor files, solution file)."""
     name = "exudyn"
     options = (
-        Option("newton", "accelerated", NEWTON_OPTIONS, cli="--newton",
+        # default None: the contact's own path (accelerated for the contact object, Exudyn's
+        # Newton for the connectors, which the accelerated update cannot treat)
+        Option("newton", None, NEWTON_OPTIONS, cli="--newton",
                help="exudyn engine only: its Newton path, 'accelerated' (default: the contact "
                     "solved exactly in each update) or 'exudyn' (Exudyn's own modified Newton "
-                    "with the analytic contact Jacobian, ~14x the CPU on the ballasted track)",
+                    "with the analytic contact Jacobian, ~14x the CPU on the ballasted track; "
+                    "the default and only path with --contact connector)",
                elsewhere="newton= selects the exudyn engine's Newton path; engine {engine!r} "
                          "has none"),
         Option("kinematics", "exact", KINEMATICS, cli="--kinematics",
@@ -107,6 +110,14 @@ class ExudynEngine(EngineBase):
                     "(the model's kinematics, as the other engines)",
                elsewhere="kinematics= selects the exudyn engine's suspension elements; engine "
                          "{engine!r} has the model's small-angle kinematics only"),
+        Option("contact", "object", CONTACT_OPTIONS, cli="--contact",
+               help="exudyn engine only: the wheel-rail contact, 'object' (default: one generic "
+                    "object over the rail modes and the wheels) or 'connector' (Exudyn "
+                    "connectors tied to the rail modes by a coordinate constraint, each wheel's "
+                    "Hertz spring with a Force sensor; flexible track only, Exudyn's Newton, "
+                    "30-50x the default path's CPU, docs/exudyn.md)",
+               elsewhere="contact= selects the exudyn engine's contact items; engine {engine!r} "
+                         "has the model's contact law only"),
         Option("sensors_dir", cli="--exudyn-sensors", metavar="DIR", output="folder",
                help="exudyn engine only: write Exudyn sensors (car body, frame and motor "
                     "accelerations, wheel-rail forces) to DIR/<sensor>.txt"),
@@ -117,16 +128,17 @@ class ExudynEngine(EngineBase):
 
     refusals = (Refusal(("mount_model",), _NO_RUBBER),)
 
-    def run(self, scenario, progress: bool | None = None, newton: str = "accelerated",
-            kinematics: str = "exact", sensors_dir: str | None = None,
+    def run(self, scenario, progress: bool | None = None, newton: str | None = None,
+            kinematics: str = "exact", contact: str = "object", sensors_dir: str | None = None,
             solution_file: str | None = None):
         """The Result of ``scenario``; sensors_dir (a folder) and solution_file (a path): what
-        ExudynSystem.solve writes there."""
+        ExudynSystem.solve writes there. newton None: the contact's own path."""
         import time
 
         if scenario.mount_model != "viscous":
             raise ParameterError("mount_model=" + repr(scenario.mount_model) + ": "
                                  + _NO_RUBBER.format(names="mount_model"))
+        newton = _newton_of(newton, contact)
 
         from ...analysis.results import make_result
         from ...physics.scenario import build
@@ -134,10 +146,25 @@ class ExudynEngine(EngineBase):
         model = build(scenario)
         histories = solve(model, progress=wants_progress(progress, scenario), newton=newton,
                           solution_file=solution_file, sensors_dir=sensors_dir,
-                          kinematics=kinematics)
+                          kinematics=kinematics, contact=contact)
         res = make_result(model, self.name, *histories, start)
-        res.inputs["kinematics"] = kinematics
+        res.inputs.update(kinematics=kinematics, contact=contact, newton=newton)
         return res
+
+
+def _newton_of(newton: str | None, contact: str) -> str:
+    """The Newton path a run takes: the one given, or the contact's own (None). The connectors'
+    constraint has Lagrange multipliers, which the accelerated update does not treat, so
+    'accelerated' with them is refused rather than silently replaced."""
+    if contact == "connector":
+        if newton == "accelerated":
+            raise ParameterError(
+                "newton='accelerated' with contact='connector': the connectors' coordinate "
+                "constraint has Lagrange multipliers, which the accelerated update does not "
+                "treat; they run on Exudyn's own Newton (newton='exudyn', the default with "
+                "them), or use contact='object'")
+        return "exudyn"
+    return newton or "accelerated"
 
 
 ENGINE = ExudynEngine()
