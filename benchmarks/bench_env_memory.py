@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 
 import numpy as np
 
 from envs.motor_suspension import MotorSuspensionEnv
+from timing import write_json
 
 
 def rss_mib() -> float:
@@ -48,8 +48,7 @@ def main(argv=None):
     print(f"RSS growth from episode {samples[0][0]} to {samples[-1][0]}: {growth:+.1f} MiB "
           f"({growth / (samples[-1][0] - samples[0][0]) * 1024:+.1f} KiB per episode)")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"samples": samples, "growth_mib": growth, **vars(args)}, f, indent=1)
+        write_json(args.json, {"samples": samples, "growth_mib": growth, **vars(args)})
 
 
 if __name__ == "__main__":

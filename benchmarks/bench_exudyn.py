@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import json
 import os
 import statistics
 import sys
@@ -29,6 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))     # the tree this script is in
 
 from mbs import Scenario, simulate  # noqa: E402
+from timing import write_json  # noqa: E402
 
 HAS_KINEMATICS = "kinematics" in inspect.signature(simulate).parameters
 try:
@@ -136,7 +136,7 @@ def main(argv=None):
         print(f"  {newton}: {st['newton_iterations'] / st['steps']:.2f} iterations per "
               f"step, {st['jacobians']} Jacobian(s) in {st['steps']} steps")
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2))
+        write_json(args.json, out, indent=2)
 
 
 if __name__ == "__main__":

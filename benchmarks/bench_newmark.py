@@ -10,10 +10,9 @@ wall time includes building the model (matrices, irregularity, static equilibriu
 from __future__ import annotations
 
 import argparse
-import json
 
 from mbs import Scenario, simulate
-from timing import best_wall
+from timing import best_wall, write_json
 
 CASES = [(250.0, 10.0), (350.0, 10.0), (250.0, 30.0)]
 
@@ -34,8 +33,7 @@ def main(argv=None):
         print(f"{speed:5.0f} km/h {duration:4.0f} s ({sc.speed * duration:6.0f} m): wall {wall:6.3f} s, "
               f"{duration / wall:6.2f} simulated s per wall s, {1e6 * wall / sc.steps:6.1f} us/step")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=2)
+        write_json(args.json, rows, indent=2)
 
 
 if __name__ == "__main__":

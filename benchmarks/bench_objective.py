@@ -41,7 +41,7 @@ import json
 import os
 import sys
 
-from timing import child_rates, load_average, machine, ratios, spread
+from timing import child_rates, load_average, machine, ratios, spread, write_json
 
 SYMBOLS = ("Km1", "Km2", "Cm1", "Cm2")
 OBJECTIVE = {"motor1_z_acc_rms": 1.0, "motor1_pitch_acc_rms": 1.0, "motor1_clearance_rms": 1.0,
@@ -123,8 +123,7 @@ def grid_error(n: int, path: str | None) -> None:
               f"{100 * obj:.3f} %; {n} designs")
     print(f"largest over all: {100 * max(r['max'] for r in rows.values()):.3f} % (bound 0.3 %)")
     if path:
-        with open(path, "w") as f:
-            json.dump({"designs": n, "conditions": rows}, f, indent=1)
+        write_json(path, {"designs": n, "conditions": rows})
 
 
 def side_by_side(args) -> None:
@@ -150,8 +149,7 @@ def side_by_side(args) -> None:
     print(f"machine: {out['machine']['cpu']}, {out['machine']['cores']} cores; load average "
           f"{load0} at the start, {out['load_average'][1]} at the end; before = {trees['before']}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=1)
+        write_json(args.json, out)
 
 
 def main(argv=None):

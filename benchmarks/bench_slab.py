@@ -14,11 +14,11 @@ set-up cost weighs most in the shortest run). Exudyn runs the two shorter length
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 from mbs import Scenario, simulate
+from timing import write_json
 
 CASES = {"ballasted": {"track": "ballasted"}, "slab": {"track": "slab"},
          "slab, elastic base": {"track": "slab", "slab_base": "elastic"},
@@ -71,8 +71,7 @@ def main(argv=None):
             print(f"  {engine:>8s} {name:>20s} against 60 bays: {min(a) / min(b):.2f}, "
                   f"{statistics.median(a) / statistics.median(b):.2f}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_json(args.json, rows)
 
 
 if __name__ == "__main__":

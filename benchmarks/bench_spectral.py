@@ -14,7 +14,6 @@ minute through the batch API). Best and median of three rounds.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import tempfile
 import time
@@ -25,6 +24,7 @@ from envs.evaluation import conditions_of
 from envs.motor_suspension import DEFAULT_BOUNDS, SIGMA_METRICS, evaluate
 from mbs import Scenario
 from mbs.engines import spectral
+from timing import write_json
 
 SYMBOLS = ("Km1", "Km2", "Cm1", "Cm2")
 
@@ -97,8 +97,7 @@ def main(argv=None):
         print(f"{name:24s} best {r['best']:9.0f}  median {r['median']:9.0f}  "
               f"target >= {target}: {'met' if r['best'] >= target else 'NOT met'}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_json(args.json, rows)
 
 
 if __name__ == "__main__":

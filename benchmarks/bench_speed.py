@@ -16,13 +16,14 @@ on one worker and >= 900/min on two, env Exudyn >= 30/min.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+from timing import write_json
 
 TARGETS = {"newmark_default_s": ("<=", 0.2), "exudyn_default_s": ("<=", 4.0),
            "process_newmark_s": ("<=", 1.0), "env_newmark_1_per_min": (">=", 500),
@@ -111,8 +112,7 @@ def main(argv=None):
             f"{op} {lim:g}: " + ("met" if (best <= lim if op == "<=" else best >= lim) else "NOT met"))
         print(f"{key:26s} {best:10.3f} {r['median']:10.3f}  {ok}")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_json(args.json, rows)
 
 
 if __name__ == "__main__":

@@ -12,12 +12,11 @@ ratios (after / before). ``--before`` is typically a checkout of main, e.g.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
 
-from timing import alternate, load_average, machine, run_in_tree
+from timing import alternate, load_average, machine, run_in_tree, write_json
 
 COMMAND = ["-m", "mbs", "simulate", "--engine", "newmark", "--quiet"]
 
@@ -46,10 +45,10 @@ def main(argv=None) -> int:
           f"(per pair: median {statistics.median(per_round):.2f}, "
           f"{per_round[0]:.2f}-{per_round[-1]:.2f})")
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"command": ["python", *COMMAND], "trees": trees, "walls_s": walls,
-                       "stats": stats, "ratio": ratio, "machine": machine(),
-                       "load_average": [load0, load_average()]}, f, indent=2)
+        write_json(args.json, {"command": ["python", *COMMAND], "trees": trees,
+                               "walls_s": walls, "stats": stats, "ratio": ratio,
+                               "machine": machine(), "load_average": [load0, load_average()]},
+                   indent=2)
     return 0
 
 

@@ -10,11 +10,11 @@ model building included (simulate), JIT and imports warmed up first.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
 from mbs import Scenario, simulate
+from timing import write_json
 
 
 def per_step_us(sc: Scenario, engine: str, repeat: int) -> tuple[float, float]:
@@ -44,8 +44,7 @@ def main(argv=None):
                          "best_us_per_step": best, "median_us_per_step": med})
             print(f"{N:5d} {sc.modes:5d} {engine:>8s} {best:13.1f} {med:8.1f}", flush=True)
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_json(args.json, rows)
 
 
 if __name__ == "__main__":

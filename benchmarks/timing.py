@@ -30,9 +30,16 @@ def spread(rates: dict, path: str | None = None) -> dict:
     rows = {name: {"min": min(r), "median": statistics.median(r), "max": max(r), "rounds": list(r)}
             for name, r in rates.items()}
     if path:
-        with open(path, "w") as f:
-            json.dump(rows, f, indent=1)
+        write_json(path, rows)
     return rows
+
+
+def write_json(path, obj, indent: int = 1) -> None:
+    """``obj`` as JSON in ``path``, atomically: a results file that a later comparison reads is
+    complete or absent, never half written by an interrupted benchmark."""
+    from mbs.util.fileio import atomic_write
+    with atomic_write(path, "w") as f:
+        json.dump(obj, f, indent=indent)
 
 
 def load_average() -> list:
