@@ -307,6 +307,7 @@ def test_spectral_engine_against_an_ensemble_on_the_timoshenko_rail():
     wheel forces +0.1 to +0.4 % (docs/rail.md)."""
     from mbs import simulate
     from mbs.engines import spectral
+    from tests.test_spectral import check_ensemble
     sc = Scenario(rail="timoshenko", duration=10.0, discard=1.0)
     expected = spectral.solve(sc).metrics()
     names = [k[:-4] for k in expected if k.endswith("_rms")] + [f"wheel{i}_force" for i in range(1, 5)]
@@ -323,12 +324,7 @@ def test_spectral_engine_against_an_ensemble_on_the_timoshenko_rail():
                 samples[n].append(np.sqrt(np.std(res.signal(n)[res.window]) ** 2 - parametric[n] ** 2))
             else:
                 samples[n].append(m[f"{n}_rms"])
-    for n in names:
-        key = f"{n}_std" if n.endswith("_force") else f"{n}_rms"
-        mean = np.mean(samples[n])
-        se = np.std(samples[n], ddof=1) / np.sqrt(48)
-        assert abs(expected[key] / mean - 1) < 0.03, (n, expected[key], mean)
-        assert abs(expected[key] - mean) < 3 * se + 1e-3 * mean, (n, expected[key], mean, se)
+    check_ensemble(expected, samples)
 
 
 def test_rail_loss_factor_converges_the_pinned_pinned_peak():

@@ -106,10 +106,17 @@ def test_ensemble_mean_of_48_seeds():
         stats = time_domain_stats(simulate(sc.replace(seed=seed), "newmark", progress=False), names)
         for n in names:
             samples[n].append(stats[n])
-    for n in names:
+    check_ensemble(expected, samples)
+
+
+def check_ensemble(expected, samples):
+    """Each output's expected RMS (std for the wheel forces) against the mean of its samples
+    over the realisations: within 3 %, and within three standard errors of the mean (plus 1e-3
+    of it)."""
+    for n, values in samples.items():
         key = f"{n}_std" if n.endswith("_force") else f"{n}_rms"
-        mean = np.mean(samples[n])
-        se = np.std(samples[n], ddof=1) / np.sqrt(48)
+        mean = np.mean(values)
+        se = np.std(values, ddof=1) / np.sqrt(len(values))
         assert abs(expected[key] / mean - 1) < 0.03, (n, expected[key], mean)
         assert abs(expected[key] - mean) < 3 * se + 1e-3 * mean, (n, expected[key], mean, se)
 
