@@ -84,7 +84,10 @@ def test_simulate_and_the_command_line_run_the_connector_contact(capsys):
     assert (res.inputs["contact"], res.inputs["newton"]) == ("connector", "exudyn")
     np.testing.assert_array_equal(res.P, ref.P)     # the same items, the same Newton
     np.testing.assert_array_equal(res.x, ref.x)
-    assert simulate(sc, engine="exudyn", progress=False).inputs["newton"] == "accelerated"
+    assert res.summary().startswith("engine exudyn (connector contact, exudyn Newton path):")
+    default = simulate(sc, engine="exudyn", progress=False)
+    assert default.inputs["newton"] == "accelerated"
+    assert default.summary().startswith("engine exudyn: ")     # the default path: no note
     # the accelerated update cannot treat the constraint's multipliers: refused, not replaced
     with pytest.raises(ParameterError, match="newton='accelerated' with contact='connector'"):
         simulate(sc, engine="exudyn", contact="connector", newton="accelerated")

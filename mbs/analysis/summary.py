@@ -38,6 +38,12 @@ def header(engine: str, inputs: dict, wall_s: float, time_step: bool = True, not
     i = inputs
     dur = f", {i['duration']} s" if i.get("duration") is not None else ""
     dt = f", dt {i['dt']} s" if time_step else ""
+    # an Exudyn run off its default path says which (its contact items, Newton, kinematics)
+    path = [f"{i[k]} {what}" for k, default, what in (("contact", "object", "contact"),
+                                                     ("newton", "accelerated", "Newton path"),
+                                                     ("kinematics", "exact", "kinematics"))
+            if i.get(k, default) != default]
+    engine = f"{engine} ({', '.join(path)})" if path else engine
     return (f"engine {engine}: {i['speed_kmh']} km/h{dur}{dt}, {setting(i)}; "
             f"wall {wall_s:.2f} s (model build and solve){note}")
 
