@@ -27,7 +27,7 @@ from .newmark_stepper import LAG_UPDATES, N_DAMPERS, N_SENSORS, NewmarkStepper, 
 def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
                 c_ref, dc, ref, active, stale,
                 KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
-                Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
+                Av, Bv, gv, uv, Gv, Hv, Kinv, C, wb, f_load,
                 c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
                 out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run,
@@ -39,7 +39,8 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
         done[i] = _advance(n0[i], n_steps, hold[i], c_cmd[i], u_cmd[i], decay, mean_w,
                            c_state[i], u_state[i], c_app[i], u_app[i], c_ref, dc[i], ref,
                            active, stale[i], KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref[i],
-                           Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], f_load[i],
+                           Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], wb[i],
+                           f_load[i],
                            c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel, L,
                            mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
@@ -53,7 +54,7 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
 def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
                 c_ref, dc, ref, active, stale,
                 KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
-                Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
+                Av, Bv, gv, uv, Gv, Hv, Kinv, C, wb, f_load,
                 c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
                 out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run,
@@ -65,7 +66,8 @@ def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_st
         done[i] = _advance(n0[i], n_steps, hold[i], c_cmd[i], u_cmd[i], decay, mean_w,
                            c_state[i], u_state[i], c_app[i], u_app[i], c_ref, dc[i], ref,
                            active, stale[i], KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref[i],
-                           Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], f_load[i],
+                           Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], wb[i],
+                           f_load[i],
                            c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel, L,
                            mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
@@ -76,7 +78,7 @@ def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_st
 
 # per-slot arrays: the stepper attribute each is copied from, with its shape past the slot axis
 _STATE = ("qv", "vv", "av", "qt", "vt", "at", "P", "c_state", "u_state", "c_app", "u_app",
-          "_Av", "_Bv", "_gv", "_uv", "_Gv", "_Hv", "_Kinv", "_C", "_f_load")
+          "_Av", "_Bv", "_gv", "_uv", "_Gv", "_Hv", "_Kinv", "_C", "_wb", "_f_load")
 _HISTORY = ("out_q", "out_v", "out_a", "out_P", "out_zr", "out_c", "out_u")
 
 
@@ -185,8 +187,9 @@ class NewmarkBatch:
                 s["u_state"], s["c_app"], s["u_app"], tp.c_passive, self.dc, tp._ref, active,
                 self.stale, tp.KaM, tp.C0, tp.Wh, tp.a1, tp.M, tp.fg, tp.fu, tp.Fw, tp.S,
                 self.q_ref, s["_Av"], s["_Bv"], s["_gv"], s["_uv"], s["_Gv"], s["_Hv"],
-                s["_Kinv"], s["_C"], s["_f_load"], tp.c, m.t, self.zv, self.xi, self.shifts,
-                self.unb, self.omega, tp.wheel, *tp._track_args, m.has_contact, m.G, tp.tol,
+                s["_Kinv"], s["_C"], s["_wb"], s["_f_load"], tp.c, m.t, self.zv, self.xi,
+                self.shifts, self.unb, self.omega, tp.wheel, *tp._track_args, m.has_contact, m.G,
+                tp.tol,
                 s["qv"], s["vv"], s["av"], s["qt"], s["vt"], s["at"], s["P"],
                 h["out_q"], h["out_v"], h["out_a"], h["out_P"], h["out_zr"], h["out_c"],
                 h["out_u"], self.sensors, self.msq, self._done, run, *self._ws, *tp._no_ladder)

@@ -98,12 +98,82 @@ def _spd_inverse(A, out, L) -> bool:
 
 
 @numba.njit(cache=True, fastmath=FAST)
-def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, Kinv, C):
+def _woodbury_inverse(K0inv, Y, P, d, out, wb) -> bool:
+    """out = (K0 + Wh^T diag(d) Wh)^-1 from K0inv = K0^-1, Y = K0inv Wh^T (nv, m) and
+    P = Wh Y (m, m), by the Woodbury identity: K0inv - Y (I + D P)^-1 D Y^T, D = diag(d).
+    d may hold zeros and negative entries (D is never inverted): only the m x m system
+    (I + D P) X = D is solved, by Gauss elimination with partial pivoting. wb (nv + 2 m, m):
+    scratch. About half the time of refactorising at the vehicle's size (m = 8 hangers,
+    nv = 18). False (out undefined) if I + D P is singular or the result is not finite."""
+    m = P.shape[0]
+    nv = K0inv.shape[0]
+    Z, T, X = wb[:nv], wb[nv:nv + m], wb[nv + m:nv + 2 * m]
+    for i in range(m):
+        for j in range(m):
+            T[i, j] = d[i] * P[i, j]
+            X[i, j] = 0.0
+        T[i, i] += 1.0
+        X[i, i] = d[i]
+    for k in range(m):
+        p = k
+        for i in range(k + 1, m):
+            if abs(T[i, k]) > abs(T[p, k]):
+                p = i
+        if not abs(T[p, k]) > 0.0:
+            return False
+        if p != k:
+            for j in range(m):
+                T[k, j], T[p, j] = T[p, j], T[k, j]
+                X[k, j], X[p, j] = X[p, j], X[k, j]
+        inv_p = 1.0 / T[k, k]
+        for i in range(k + 1, m):
+            f = T[i, k] * inv_p
+            if f != 0.0:
+                for j in range(k, m):
+                    T[i, j] -= f * T[k, j]
+                for j in range(m):
+                    X[i, j] -= f * X[k, j]
+    for k in range(m - 1, -1, -1):
+        for j in range(m):
+            s = X[k, j]
+            for i in range(k + 1, m):
+                s -= T[k, i] * X[i, j]
+            X[k, j] = s / T[k, k]
+    # Z = Y X, then out = K0inv - Z Y^T (symmetric: the upper triangle, mirrored)
+    for i in range(nv):
+        for j in range(m):
+            Z[i, j] = 0.0
+        for k in range(m):
+            yik = Y[i, k]
+            for j in range(m):
+                Z[i, j] += yik * X[k, j]
+    ok = True
+    for i in range(nv):
+        for j in range(i, nv):
+            s = K0inv[i, j]
+            for k in range(m):
+                s -= Z[i, k] * Y[j, k]
+            out[i, j] = s
+            out[j, i] = s
+            if not abs(s) < np.inf:
+                ok = False
+    return ok
+
+
+@numba.njit(cache=True, fastmath=FAST)
+def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv, Gv, Hv, Kinv, C,
+             wb):
     """The vehicle's Newmark iteration arrays for hanger damping c (8,): C = C0 + Wh^T diag(c) Wh
     (C0: the scenario's C, c: the change from the scenario's coefficients, so that c = 0 gives
     its C bit for bit),
     Kinv = (K + a0 M + a1 C)^-1, Av = Kinv M, Bv = Kinv C, gv = Kinv f_load, uv = Kinv fu,
-    Gv = Kinv W^T, Hv = W Gv (W picks the wheel coordinates ``wheel``). In place."""
+    Gv = Kinv W^T, Hv = W Gv (W picks the wheel coordinates ``wheel``). In place. Kinv is the
+    scenario's inverse ref[2] updated for the rank-8 change a1 Wh^T diag(c) Wh (Woodbury, with
+    ref[7] = ref[2] Wh^T, ref[8] = Wh ref[7]; wb: its scratch): about half the time of
+    refactorising, and as exact over the env's range (c_min..c_max: Kinv, Av, Bv within 1e-15
+    of a fresh inverse's, relative to their largest entry, as the Cholesky's); far outside it
+    (0 and 1e7 N s/m mixed) within 1e-14 (Bv 4e-13), where I + D P's condition grows. Falls
+    back to a Cholesky refactorisation if that 8 x 8 system is singular."""
     nv = KaM.shape[0]
     for i in range(nv):
         for j in range(nv):
@@ -116,12 +186,16 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, K
                 for j in range(nv):
                     if Wh[h, j] != 0.0:
                         C[i, j] += c[h] * wi * Wh[h, j]
-    A = np.empty((nv, nv))
-    for i in range(nv):
-        for j in range(nv):
-            A[i, j] = KaM[i, j] + a1 * C[i, j]
-    if not _spd_inverse(A, Kinv, Bv):        # Bv: scratch until it is computed below
-        Kinv[:, :] = np.linalg.inv(A)
+    d = gv                                   # scratch until gv is computed below
+    for h in range(Wh.shape[0]):
+        d[h] = a1 * c[h]
+    if not _woodbury_inverse(ref[2], ref[7], ref[8], d[:Wh.shape[0]], Kinv, wb):
+        A = Av                               # Av, Bv: scratch until they are computed below
+        for i in range(nv):
+            for j in range(nv):
+                A[i, j] = KaM[i, j] + a1 * C[i, j]
+        if not _spd_inverse(A, Kinv, Bv):
+            Kinv[:, :] = np.linalg.inv(A)
     # M is diagonal (masses and inertias, checked at construction); C is sparse
     for i in range(nv):
         for j in range(nv):
@@ -153,7 +227,7 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv, K
 def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
              c_ref, dc, ref, active, stale,
              KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
-             Av, Bv, gv, uv, Gv, Hv, Kinv, C, f_load,
+             Av, Bv, gv, uv, Gv, Hv, Kinv, C, wb, f_load,
              c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
              has_contact, G, tol, qv, vv, av, qt, vt, at, P,
              out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq,
@@ -166,7 +240,7 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     (mean_w = lag / (hold dt) (1 - decay)). ``stale`` (1,) says the iteration arrays do not
     match c_app. Fills ``sensors`` (the SENSORS vector at the last step) and ``msq``
     (MEAN_SQUARES over the steps; msq[3]: the smallest contact force seen). Returns the step
-    reached (n0 + n_steps on success). ws_*: the march's scratch arrays (newmark.workspace),
+    reached (n0 + n_steps on success). wb: the rebuild's scratch (_rebuild). ws_*: the march's scratch arrays (newmark.workspace),
     kept by the caller; no_*: the (empty) rubber-ladder arrays of the march, as the stepper's
     hangers are viscous (mount_model "viscous")."""
     nh = c_state.shape[0]
@@ -202,8 +276,8 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
                 if active:
                     _matvec(Kinv, f_load, gv)
             else:
-                _rebuild(KaM, C0, Wh, dc, a1, M, f_load, fu, wheel, Av, Bv, gv, uv, Gv, Hv,
-                         Kinv, C)
+                _rebuild(KaM, C0, Wh, dc, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv, Gv,
+                         Hv, Kinv, C, wb)
             stale[0] = False
         elif active:
             _matvec(Kinv, f_load, gv)
@@ -389,10 +463,13 @@ class NewmarkStepper(StepperState):
         # q ~ 0.6 m of static sag) turn into ~1e-9 m/s2 of noise
         Kv_inv = np.linalg.inv(veh.K + a0 * veh.M + a1 * veh.C)
         Gv = Kv_inv @ np.ascontiguousarray(W).T
+        # (the last two: Y = Kv_inv Wh^T and Wh Y, the rebuild's Woodbury update from them)
+        Y = np.ascontiguousarray(Kv_inv @ self.Wh.T)
         self._ref = (np.ascontiguousarray(Kv_inv @ veh.M), np.ascontiguousarray(Kv_inv @ veh.C),
                      Kv_inv, np.ascontiguousarray(Gv), np.ascontiguousarray(W @ Gv),
                      (Kv_inv @ veh.f_gravity)[:, None],
-                     (Kv_inv @ veh.f_unbalance.astype(float))[:, None])
+                     (Kv_inv @ veh.f_unbalance.astype(float))[:, None],
+                     Y, np.ascontiguousarray(self.Wh @ Y))
         self.wheel = np.array([int(np.argmax(row)) for row in W], dtype=np.int64)
         if model.has_contact and not np.array_equal(W, np.eye(nv)[self.wheel]):
             raise ValueError("the Newmark engine expects each contact on one wheelset coordinate")
@@ -422,6 +499,7 @@ class NewmarkStepper(StepperState):
         # vehicle iteration arrays, rebuilt in place on a damping change
         self._Av = np.empty((nv, nv)); self._Bv = np.empty((nv, nv)); self._Kinv = np.empty((nv, nv))
         self._C = np.empty((nv, nv)); self._gv = np.empty(nv); self._uv = np.empty(nv)
+        self._wb = np.empty((nv + 2 * N_DAMPERS, N_DAMPERS))     # the rebuild's scratch
         self._Gv = np.empty((nv, 4)); self._Hv = np.empty((4, 4)); self._f_load = self.fg.copy()
         self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
         self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
@@ -534,7 +612,7 @@ class NewmarkStepper(StepperState):
         self._args_tail = (self._stale, self.KaM, self.C0, self.Wh, self.a1,
                            self.M, self.fg, self.fu, self.Fw, self.S, m.q_ref,
                            self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
-                           self._C, self._f_load,
+                           self._C, self._wb, self._f_load,
                            self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
                            self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
                            self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
