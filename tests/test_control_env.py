@@ -49,6 +49,36 @@ def test_rebuilt_damping_matches_simulate_with_those_dampers():
         assert nrms(res.signal(key), ref.signal(key)) <= tol, key
 
 
+
+def test_rebuilt_iteration_arrays_equal_a_fresh_inverse():
+    """The rebuild updates the scenario's Kv_eff^-1 for the 8 hangers' change (Woodbury);
+    its arrays equal a fresh numpy inverse's to rounding (1e-12 relative to each array's
+    largest entry: the update's 8 x 8 system has a condition of ~1.1 over the env's range),
+    for coefficients over the env's range and far outside it (0 and 1e7 N s/m)."""
+    from envs.motor_suspension_control import C_MAX, C_MIN
+    from mbs.engines.newmark_stepper import _rebuild, _woodbury_inverse
+    st = NewmarkStepper(Scenario(duration=0.01, seed=5))
+    W = st.model.vehicle.wheel
+    rng = np.random.default_rng(0)
+    cases = ([rng.uniform(C_MIN, C_MAX, 8) for _ in range(20)]
+             + [rng.choice([0.0, C_MIN, C_MAX, 1e7], 8) for _ in range(10)])
+    for c in cases:
+        dc = c - st.c_passive
+        _rebuild(st.KaM, st.C0, st.Wh, dc, st.a1, st.M, st.fg, st.fu, st.wheel, st._ref,
+                 st._Av, st._Bv, st._gv, st._uv, st._Gv, st._Hv, st._Kinv, st._C, st._wb)
+        C = st.C0 + st.Wh.T @ np.diag(dc) @ st.Wh
+        Ki = np.linalg.inv(st.KaM + st.a1 * C)
+        for got, ref in ((st._C, C), (st._Kinv, Ki), (st._Av, Ki @ st.M), (st._Bv, Ki @ C),
+                         (st._gv, Ki @ st.fg), (st._uv, Ki @ st.fu), (st._Gv, Ki @ W.T),
+                         (st._Hv, W @ Ki @ W.T)):
+            assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
+    # an update whose 8 x 8 system is singular (here I + D P = diag(0, 1, ..., 1)) is refused,
+    # for the rebuild to refactorise instead, not divided by zero
+    d = np.zeros(8)
+    d[0] = -1.0
+    assert not _woodbury_inverse(np.eye(18), np.eye(18)[:, :8].copy(), np.eye(8), d,
+                                 np.empty((18, 18)), np.empty((34, 8)))
+
 def short_env(**kw):
     kw = {"settle_s": 0.1, "episode_s": 0.1, **kw}
     return gym.make("MotorSuspensionControl-v0", **kw)
