@@ -320,40 +320,40 @@ def _chunk_outputs(n0, end, out_a, out_P, qv, vv, q_ref, S, Fw, Wh, sensors, msq
     nv = qv.shape[0]
     nm = S.shape[0]
     n_steps = end - n0
-    # the chunk's mean squares, from the histories
     for k in range(3):
         msq[k] = 0.0
     msq[3] = np.inf
-    for k in range(n0 + 1, end + 1):
-        a = out_a[k]
-        for m in range(nm):
-            msq[0] += a[S[m, 0]] ** 2 / nm
-            msq[1] += a[S[m, 1]] ** 2 / nm
-        for h in range(nh):
-            acc = 0.0
-            for i in range(nv):
-                acc += Fw[h, i] * a[i]
-            msq[2] += acc * acc / nh
-        for w in range(4):
-            msq[3] = min(msq[3], out_P[k, w])
-    for k in range(3):
-        msq[k] /= n_steps
-    # the sensors: accelerations as means over the chunk (the trapezoidal mean of each step's
-    # end values: times the chunk's duration it is the velocity change, gamma = 1/2), a
-    # boxcar anti-alias filter; strokes and stroke velocities at the last step
     for k in range(2 * nm + nh):
         sensors[k] = 0.0
-    for k in range(n0 + 1, end + 1):
-        for e in range(2):
-            a = out_a[k - e]
-            for m in range(nm):
-                sensors[m] += 0.5 * a[S[m, 0]] / n_steps
-                sensors[nm + m] += 0.5 * a[S[m, 1]] / n_steps
-            for h in range(nh):
-                fa = 0.0
-                for i in range(nv):
-                    fa += Fw[h, i] * a[i]
-                sensors[2 * nm + h] += 0.5 * fa / n_steps
+    # one pass over the step ends n0 .. end, each frame acceleration Fw a computed once: the
+    # mean squares over the steps n0 + 1 .. end; the sensors' accelerations as means over
+    # the chunk (the trapezoidal mean of the step ends: times the chunk's duration it is the
+    # velocity change, gamma = 1/2), a boxcar anti-alias filter
+    for k in range(n0, end + 1):
+        a = out_a[k]
+        w = (0.5 if k == n0 or k == end else 1.0) / n_steps
+        inner = k > n0
+        for m in range(nm):
+            az = a[S[m, 0]]
+            ab = a[S[m, 1]]
+            sensors[m] += w * az
+            sensors[nm + m] += w * ab
+            if inner:
+                msq[0] += az * az / nm
+                msq[1] += ab * ab / nm
+        for h in range(nh):
+            fa = 0.0
+            for i in range(nv):
+                fa += Fw[h, i] * a[i]
+            sensors[2 * nm + h] += w * fa
+            if inner:
+                msq[2] += fa * fa / nh
+        if inner:
+            for wh in range(4):
+                msq[3] = min(msq[3], out_P[k, wh])
+    for k in range(3):
+        msq[k] /= n_steps
+    # strokes and stroke velocities at the last step
     for h in range(nh):
         st = 0.0
         sv = 0.0
