@@ -240,9 +240,10 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     (mean_w = lag / (hold dt) (1 - decay)). ``stale`` (1,) says the iteration arrays do not
     match c_app. Fills ``sensors`` (the SENSORS vector at the last step) and ``msq``
     (MEAN_SQUARES over the steps; msq[3]: the smallest contact force seen). Returns the step
-    reached (n0 + n_steps on success). wb: the rebuild's scratch (_rebuild). ws_*: the march's scratch arrays (newmark.workspace),
-    kept by the caller; no_*: the (empty) rubber-ladder arrays of the march, as the stepper's
-    hangers are viscous (mount_model "viscous")."""
+    reached (n0 + n_steps on success). wb: the rebuild's scratch (_rebuild). ws_*: the
+    march's scratch arrays (newmark.workspace), kept by the caller; no_*: the (empty)
+    rubber-ladder arrays of the march, as the stepper's hangers are viscous (mount_model
+    "viscous")."""
     nh = c_state.shape[0]
     nv = qv.shape[0]
     end = n0 + n_steps
