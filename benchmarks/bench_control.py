@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from timing import load_average, spread  # noqa: E402
+from timing import load_average, spread, write_json  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 
@@ -181,10 +181,7 @@ def main(argv=None):
         print(f"{k:28s} {v['min'] / 1e3:10.1f} / {v['median'] / 1e3:6.1f}     {rs:>16s}")
     print(f"load average before / after: {load0} / {load_average()}")
     if args.json:
-        import json
-        from mbs.util.fileio import atomic_write
-        with atomic_write(args.json, "w") as f:
-            json.dump(out, f, indent=1)
+        write_json(args.json, out)
 
 
 if __name__ == "__main__":
