@@ -61,8 +61,12 @@ def workspace(nv: int, nt: int, n_tau: int) -> tuple:
 
 @numba.njit(cache=True, fastmath=FAST)
 def _march(n0, n1, c, t, zv, xi, shifts,
-           Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv, trk, has_contact, G, tol, state,
-           out_q, out_v, out_a, out_P, out_zr, ladder, ws):
+           Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
+           L, mode_scale, inv, S_rail, S_dst,
+           has_contact, G, tol,
+           qv, vv, av, qt, vt, at, P,
+           out_q, out_v, out_a, out_P, out_zr,
+           Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F, wt, E, wv, w4, w3):
     """Advance from step n0 to n1. Returns n1 on success, else the step that failed.
 
     Vehicle: x_v = Kv_eff^-1 (f(t) + M (..) + C (..)) with Av = Kv_eff^-1 M, Bv = Kv_eff^-1 C,
@@ -77,17 +81,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     k (w . x) + c (w . v), sum fb - soft (e - e0).
     Scratch arrays (``workspace``, kept by the caller between calls): wt (9, nt), E (4, n_tau),
     wv (3, nv), w4 (10, 4), w3 (2, 3).
-    Grouped arguments: trk = (L, mode_scale, inv, S_rail, S_dst), state = (qv, vv, av, qt, vt,
-    at, P), ladder = (Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F), ws = (wt, E, wv, w4, w3). The
-    grouping keeps the call under 30 arguments: from 30 on, CPython compiles a call as
-    CALL_FUNCTION_EX on a tuple of all of them, which a compiled caller (the stepper's
-    _advance) then builds on every call, about 13 ns per array; a tuple the caller received
-    is passed on as it is.
     """
-    L, mode_scale, inv, S_rail, S_dst = trk
-    qv, vv, av, qt, vt, at, P = state
-    Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F = ladder
-    wt, E, wv, w4, w3 = ws
     a0, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
     Z, xt, xc, work, f_rail = wt[0:4], wt[4], wt[5], wt[6:8], wt[8]   # Z: rail modes at the wheels
     xv, pv, tmp = wv[0], wv[1], wv[2]
@@ -278,14 +272,13 @@ def solve(model: CoupledModel, progress: bool = True):
                    lad.gb, lad.soft, lad.e0, np.zeros_like(lad.Eb), lad.e0.copy(), out_F)
     tol = 1e-9 * model.G * model.P0 ** (2 / 3)
     ws = workspace(nv, qt.shape[0], inv.tau.shape[0])
-    state = (qv, vv, av, qt, vt, at, P)
     with progress_bar(n, "newmark", progress) as bar:
         for n0 in range(0, n, CHUNK):
             n1 = min(n, n0 + CHUNK)
             done = _march(n0, n1, c, model.t, model.zv, model.xi, model.shifts,
-                          *vehicle_args, model.unbalance, sc.omega, wheel, Gv, Hv, track_args,
-                          model.has_contact, model.G, tol, state,
-                          out_q, out_v, out_a, out_P, out_zr, ladder_args, ws)
+                          *vehicle_args, model.unbalance, sc.omega, wheel, Gv, Hv, *track_args,
+                          model.has_contact, model.G, tol, qv, vv, av, qt, vt, at, P,
+                          out_q, out_v, out_a, out_P, out_zr, *ladder_args, *ws)
             if done != n1:
                 raise SolverError(
                     "Newmark step failed (contact iteration did not converge or the state became "

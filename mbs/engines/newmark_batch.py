@@ -28,10 +28,10 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
                 c_ref, dc, ref, active, stale,
                 KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
                 Av, Bv, gv, uv, Gv, Hv, Kinv, C, wb, f_load,
-                c, t, zv, xi, shifts, unb, omega, wheel, trk,
+                c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
                 out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run,
-                ws, ladder):
+                ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_1, no_f):
     for i in range(n0.shape[0]):
         if not run[i]:
             done[i] = n0[i]
@@ -41,11 +41,12 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
                            active, stale[i], KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref[i],
                            Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], wb[i],
                            f_load[i],
-                           c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel, trk,
-                           has_contact, G, tol,
+                           c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel, L,
+                           mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
                            out_q[i], out_v[i], out_a[i], out_P[i], out_zr[i], out_c[i],
-                           out_u[i], sensors[i], msq[i], ws, ladder)
+                           out_u[i], sensors[i], msq[i], ws_t[0], ws_e[0], ws_v[0], ws_4[0],
+                           ws_3[0], no_w, no_r, no_b, no_1, no_f)
 
 
 # the same loop over threads (a function of its own: numba caches one kernel per function)
@@ -57,10 +58,7 @@ def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_st
                 c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
                 has_contact, G, tol, qv, vv, av, qt, vt, at, P,
                 out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, done, run,
-                ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_bg, no_1, no_e0, no_fb, no_eh,
-                no_f):
-    # (numba's parallel loop takes the grouped arguments of the serial kernel as their
-    # members: the tuples are built in its body)
+                ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_1, no_f):
     for i in numba.prange(n0.shape[0]):
         if not run[i]:
             done[i] = n0[i]
@@ -70,13 +68,12 @@ def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_st
                            active, stale[i], KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref[i],
                            Av[i], Bv[i], gv[i], uv[i], Gv[i], Hv[i], Kinv[i], C[i], wb[i],
                            f_load[i],
-                           c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel,
-                           (L, mode_scale, inv, S_rail, S_dst), has_contact, G, tol,
+                           c, t, zv[i], xi[i], shifts[i], unb[i], omega[i], wheel, L,
+                           mode_scale, inv, S_rail, S_dst, has_contact, G, tol,
                            qv[i], vv[i], av[i], qt[i], vt[i], at[i], P[i],
                            out_q[i], out_v[i], out_a[i], out_P[i], out_zr[i], out_c[i],
-                           out_u[i], sensors[i], msq[i],
-                           (ws_t[i], ws_e[i], ws_v[i], ws_4[i], ws_3[i]),
-                           (no_w, no_r, no_b, no_bg, no_1, no_e0, no_fb, no_eh, no_f))
+                           out_u[i], sensors[i], msq[i], ws_t[i], ws_e[i], ws_v[i], ws_4[i],
+                           ws_3[i], no_w, no_r, no_b, no_1, no_f)
 
 
 # per-slot arrays: the stepper attribute each is copied from, with its shape past the slot axis
@@ -116,7 +113,6 @@ class NewmarkBatch:
         # the march's scratch arrays: one per slot for the threads, which run slots at once;
         # the serial loop reuses one, which stays in cache
         self._ws = tuple(np.zeros((n if self.threads > 1 else 1,) + w.shape) for w in tp._ws)
-        self._ws_one = tuple(w[0] for w in self._ws)       # the serial loop's, as a tuple
         self._u0 = np.zeros((n, N_DAMPERS))
         self.loaded = np.zeros(n, dtype=bool)
         self._entry = None
@@ -187,21 +183,16 @@ class NewmarkBatch:
         still = ((c_cmd == s["c_state"]).all(axis=1) & (u_cmd == s["u_state"]).all(axis=1))
         self.hold[:] = np.where(still | (lag_s == 0), n_steps, hold)
         tp, m, h = self.template, self.template.model, self._hist
-        # the serial kernel takes the march's track, scratch and ladder arguments as tuples
-        # (newmark._march), the parallel one as their members
-        if self.threads > 1:
-            trk, tail = tp._track_args, self._ws + tp._ladder
-        else:
-            trk, tail = (tp._track_args,), (self._ws_one, tp._ladder)
         args = (self.steps, n_steps, self.hold, c_cmd, u_cmd, decay, mean_w, s["c_state"],
                 s["u_state"], s["c_app"], s["u_app"], tp.c_passive, self.dc, tp._ref, active,
                 self.stale, tp.KaM, tp.C0, tp.Wh, tp.a1, tp.M, tp.fg, tp.fu, tp.Fw, tp.S,
                 self.q_ref, s["_Av"], s["_Bv"], s["_gv"], s["_uv"], s["_Gv"], s["_Hv"],
                 s["_Kinv"], s["_C"], s["_wb"], s["_f_load"], tp.c, m.t, self.zv, self.xi,
-                self.shifts, self.unb, self.omega, tp.wheel, *trk, m.has_contact, m.G, tp.tol,
+                self.shifts, self.unb, self.omega, tp.wheel, *tp._track_args, m.has_contact, m.G,
+                tp.tol,
                 s["qv"], s["vv"], s["av"], s["qt"], s["vt"], s["at"], s["P"],
                 h["out_q"], h["out_v"], h["out_a"], h["out_P"], h["out_zr"], h["out_c"],
-                h["out_u"], self.sensors, self.msq, self._done, run, *tail)
+                h["out_u"], self.sensors, self.msq, self._done, run, *self._ws, *tp._no_ladder)
         self._call(args)
         target = self.steps + n_steps * run
         bad = np.flatnonzero(self._done != target)

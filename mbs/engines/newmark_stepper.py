@@ -228,9 +228,10 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
              c_ref, dc, ref, active, stale,
              KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
              Av, Bv, gv, uv, Gv, Hv, Kinv, C, wb, f_load,
-             c, t, zv, xi, shifts, unb, omega, wheel, trk,
+             c, t, zv, xi, shifts, unb, omega, wheel, L, mode_scale, inv, S_rail, S_dst,
              has_contact, G, tol, qv, vv, av, qt, vt, at, P,
-             out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq, ws, ladder):
+             out_q, out_v, out_a, out_P, out_zr, out_c, out_u, sensors, msq,
+             ws_t, ws_e, ws_v, ws_4, ws_3, no_w, no_r, no_b, no_1, no_f):
     """March n_steps Newmark steps from step n0 with the hanger dampers commanded to c_cmd (8,)
     and the active forces to u_cmd (8,) (used if ``active``). The lag: per block of ``hold``
     steps the lag states c_state, u_state decay towards the command by ``decay`` = exp(-hold
@@ -239,11 +240,10 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
     (mean_w = lag / (hold dt) (1 - decay)). ``stale`` (1,) says the iteration arrays do not
     match c_app. Fills ``sensors`` (the SENSORS vector at the last step) and ``msq``
     (MEAN_SQUARES over the steps; msq[3]: the smallest contact force seen). Returns the step
-    reached (n0 + n_steps on success). wb: the rebuild's scratch (_rebuild). trk: the march's
-    track arguments (L, mode_scale, inv, S_rail, S_dst); ws: its scratch arrays
-    (newmark.workspace), kept by the caller; ladder: its (empty) rubber-ladder arrays, as the
-    stepper's hangers are viscous (mount_model "viscous"). These three are passed on to the
-    march as the tuples they came in (see newmark._march on the call's argument count)."""
+    reached (n0 + n_steps on success). wb: the rebuild's scratch (_rebuild). ws_*: the
+    march's scratch arrays (newmark.workspace), kept by the caller; no_*: the (empty)
+    rubber-ladder arrays of the march, as the stepper's hangers are viscous (mount_model
+    "viscous")."""
     nh = c_state.shape[0]
     nv = qv.shape[0]
     end = n0 + n_steps
@@ -283,9 +283,10 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
         elif active:
             _matvec(Kinv, f_load, gv)
         done = newmark._march(n, n1, c, t, zv, xi, shifts, Av, Bv, gv, uv, unb, omega,
-                              wheel, Gv, Hv, trk, has_contact, G, tol,
-                              (qv, vv, av, qt, vt, at, P), out_q, out_v, out_a, out_P, out_zr,
-                              ladder, ws)
+                              wheel, Gv, Hv, L, mode_scale, inv, S_rail, S_dst, has_contact, G,
+                              tol, qv, vv, av, qt, vt, at, P, out_q, out_v, out_a, out_P, out_zr,
+                              no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f,
+                              ws_t, ws_e, ws_v, ws_4, ws_3)
         if done != n1:
             return done
         for k in range(n + 1, n1 + 1):
@@ -507,9 +508,6 @@ class NewmarkStepper(StepperState):
         self._ws = newmark.workspace(nv, nt, self._inv.tau.shape[0])
         self._no_ladder = (np.zeros((0, nv)), np.zeros((nv, 0)), np.zeros((0, 0)), np.zeros(0),
                            np.zeros((n + 1, 0)))
-        no_w, no_r, no_b, no_1, no_f = self._no_ladder
-        # the march's ladder arguments (Wh, Rv, Eb, gb, soft, e0, fb, eh, out_F), all empty
-        self._ladder = (no_w, no_r, no_b, no_b, no_1, no_1, no_b, no_1, no_f)
         self._entry = None
         self._lag_weights = {}
         self.reset()
@@ -617,11 +615,11 @@ class NewmarkStepper(StepperState):
                            self._Av, self._Bv, self._gv, self._uv, self._Gv, self._Hv, self._Kinv,
                            self._C, self._wb, self._f_load,
                            self.c, m.t, m.zv, m.xi, m.shifts, m.unbalance, self.scenario.omega,
-                           self.wheel, self._track_args, m.has_contact, m.G, self.tol,
+                           self.wheel, *self._track_args, m.has_contact, m.G, self.tol,
                            self.qv, self.vv, self.av, self.qt, self.vt, self.at, self.P,
                            self.out_q, self.out_v, self.out_a, self.out_P, self.out_zr,
-                           self.out_c, self.out_u, self._sensors, self._msq, self._ws,
-                           self._ladder)
+                           self.out_c, self.out_u, self._sensors, self._msq, *self._ws,
+                           *self._no_ladder)
 
     def _call(self, args):
         """_advance(*args). The first call goes through numba's dispatcher (compiling or loading
