@@ -504,7 +504,7 @@ class NewmarkStepper(StepperState):
         self._Gv = np.empty((nv, 4)); self._Hv = np.empty((4, 4)); self._f_load = self.fg.copy()
         self._sensors = np.empty(N_SENSORS); self._msq = np.empty(4)
         self._zero8 = np.zeros(N_DAMPERS); self._dc = np.zeros(N_DAMPERS)
-        nt = trk.basis.pack(trk.basis.to_structured(model.u0)).shape[0] if trk is not None else 0
+        nt = trk.basis.n_work if trk is not None else 0
         self._ws = newmark.workspace(nv, nt, self._inv.tau.shape[0])
         self._no_ladder = (np.zeros((0, nv)), np.zeros((nv, 0)), np.zeros((0, 0)), np.zeros(0),
                            np.zeros((n + 1, 0)))
