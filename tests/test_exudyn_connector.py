@@ -50,6 +50,10 @@ def test_connector_contact_is_checked():
         build_system(SC.replace(duration=0.01), contact="spring")
     with pytest.raises(ParameterError, match="flexible track"):
         build_system(SC.replace(duration=0.01, track="rigid"), contact="connector")
+    system = build_system(SC.replace(duration=0.01), contact="connector")
+    with pytest.raises(ParameterError, match="newton='accelerated' with contact='connector'"):
+        system.solve(newton="accelerated")      # refused, not replaced by Exudyn's Newton
+    system.release()
 
 
 def test_solve_dynamic_on_the_connector_system_gives_the_result_of_solve():

@@ -52,7 +52,7 @@ def _parse(version: str) -> tuple:
 _exudyn()
 
 from .system import (ABSOLUTE_TOLERANCE, CONTACT_OPTIONS, KINEMATICS, NEWTON_OPTIONS, AcceleratedNewtonUnavailable,  # noqa: E402
-                     ExudynSystem, residual_resolution)
+                     ExudynSystem, newton_path, residual_resolution)
 
 
 def build_system(scenario, kinematics: str = "exact", contact: str = "object") -> ExudynSystem:
@@ -68,11 +68,11 @@ def build_system(scenario, kinematics: str = "exact", contact: str = "object") -
     return ExudynSystem(build(scenario), kinematics, contact)
 
 
-def solve(model, progress: bool = True, newton: str = "accelerated", solution_file=None,
+def solve(model, progress: bool = True, newton: str | None = None, solution_file=None,
           sensors_dir=None, kinematics: str = "exact", contact: str = "object"):
-    """Integrate a CoupledModel in Exudyn. Returns (q, qd, qdd, P, zr) like the Newmark engine."""
-    if newton not in NEWTON_OPTIONS:
-        raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
+    """Integrate a CoupledModel in Exudyn. Returns (q, qd, qdd, P, zr) like the Newmark engine.
+    newton None: the contact's own path (newton_path)."""
+    newton = newton_path(newton, contact)
     system = ExudynSystem(model, kinematics, contact)
     try:
         if sensors_dir is not None:
@@ -138,7 +138,7 @@ class ExudynEngine(EngineBase):
         if scenario.mount_model != "viscous":
             raise ParameterError("mount_model=" + repr(scenario.mount_model) + ": "
                                  + _NO_RUBBER.format(names="mount_model"))
-        newton = _newton_of(newton, contact)
+        newton = newton_path(newton, contact)      # refused before the model is built
 
         from ...analysis.results import make_result
         from ...physics.scenario import build
@@ -151,20 +151,6 @@ class ExudynEngine(EngineBase):
         res.inputs.update(kinematics=kinematics, contact=contact, newton=newton)
         return res
 
-
-def _newton_of(newton: str | None, contact: str) -> str:
-    """The Newton path a run takes: the one given, or the contact's own (None). The connectors'
-    constraint has Lagrange multipliers, which the accelerated update does not treat, so
-    'accelerated' with them is refused rather than silently replaced."""
-    if contact == "connector":
-        if newton == "accelerated":
-            raise ParameterError(
-                "newton='accelerated' with contact='connector': the connectors' coordinate "
-                "constraint has Lagrange multipliers, which the accelerated update does not "
-                "treat; they run on Exudyn's own Newton (newton='exudyn', the default with "
-                "them), or use contact='object'")
-        return "exudyn"
-    return newton or "accelerated"
 
 
 ENGINE = ExudynEngine()

@@ -393,22 +393,22 @@ class ExudynSystem:
         s.show.computationTime = False
         return s
 
-    def solve(self, newton: str = "accelerated", progress: bool | None = None,
+    def solve(self, newton: str | None = None, progress: bool | None = None,
               solution_file: str | None = None, sensors_dir: str | None = None,
               solution_period: float = SOLUTION_PERIOD):
         """Integrate the model; returns the same Result as ``mbs.simulate``.
 
-        newton: "accelerated" (default; the contact solved exactly in each Newton update on
-        Exudyn's assembled iteration matrix, one factorisation per run) or "exudyn" (Exudyn's
-        own modified Newton with the analytic contact Jacobian: what ``mbs.SolveDynamic(
-        system.settings)`` runs). If the accelerated update's check of the system fails (a user
+        newton: "accelerated" (the default with the contact object; the contact solved exactly
+        in each Newton update on Exudyn's assembled iteration matrix, one factorisation per
+        run) or "exudyn" (Exudyn's own modified Newton with the analytic contact Jacobian: what
+        ``mbs.SolveDynamic(system.settings)`` runs; the default, and the only path, with
+        contact="connector"); None: the contact's own (newton_path). If the accelerated update's check of the system fails (a user
         changed the track or added constraints), the run is repeated on "exudyn" with a
         warning. solution_file: Exudyn's solution file for its SolutionViewer (every
         solution_period s, default 1 ms). sensors_dir: add the output sensors, written there.
         """
         from ...util.progress import PROGRESS_MIN_STEPS
-        _check_newton(newton)               # before any sensor is added
-        newton = self._newton_for_contact(newton)
+        newton = newton_path(newton, self.contact)     # before any sensor is added
         self._check_alive()
         changed = checks.settings_changes(self.settings, self.simulation_settings("exudyn"))
         if changed and newton == "accelerated":
@@ -424,20 +424,12 @@ class ExudynSystem:
         self._run_checked(newton, progress, solution_file, solution_period)
         return self.result()
 
-    def run(self, newton="accelerated", progress=False, solution_file=None):
+    def run(self, newton=None, progress=False, solution_file=None):
         """Integrate; returns (q, qd, qdd, P, zr) in the model's vehicle coordinates."""
-        _check_newton(newton)
-        newton = self._newton_for_contact(newton)
+        newton = newton_path(newton, self.contact)
         self._check_alive()
         self._run_checked(newton, progress, solution_file, SOLUTION_PERIOD)
         return self._histories()
-
-    def _newton_for_contact(self, newton: str) -> str:
-        """contact="connector" runs on Exudyn's own Newton: its constraint has Lagrange
-        multipliers, which the accelerated update does not treat."""
-        if self.contact == "connector" and self.build.has_contact and newton == "accelerated":
-            return "exudyn"
-        return newton
 
     def _histories(self, model=None, m: int = 1):
         """Copies of the recorded (q, qd, qdd, P, zr) at every m-th step (a run Exudyn took at m
@@ -802,9 +794,22 @@ def _side_view(SC, p) -> None:
     adv.initialZoom = 0.6 * p.Lcar
 
 
-def _check_newton(newton: str) -> None:
-    if newton not in NEWTON_OPTIONS:
+def newton_path(newton: str | None, contact: str) -> str:
+    """The Newton path a run takes: ``newton`` as given, or (None) the contact's own. The
+    connectors' constraint (contact="connector", which needs a flexible track) has Lagrange
+    multipliers, which the accelerated update does not treat: they run on Exudyn's Newton, and
+    'accelerated' with them is refused rather than silently replaced."""
+    if newton is not None and newton not in NEWTON_OPTIONS:
         raise ParameterError(f"newton must be one of {NEWTON_OPTIONS}, got {newton!r}")
+    if contact == "connector":
+        if newton == "accelerated":
+            raise ParameterError(
+                "newton='accelerated' with contact='connector': the connectors' coordinate "
+                "constraint has Lagrange multipliers, which the accelerated update does not "
+                "treat; they run on Exudyn's own Newton (newton='exudyn', the default with "
+                "them), or use contact='object'")
+        return "exudyn"
+    return newton or "accelerated"
 
 
 def residual_resolution(model) -> float:
