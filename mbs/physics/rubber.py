@@ -52,17 +52,18 @@ TAU_MARGIN_DECADES = 1.0        # relaxation frequencies reach a decade beyond t
 FIT_POINTS = 240                # log-spaced frequencies the minimax is taken over
 
 
-def exponent(eta: float) -> float:
-    """n of the constant-loss element K_c ~ (i f)^n with the loss factor eta: (2 / pi) arctan(eta)."""
-    return 2.0 / math.pi * math.atan(eta)
+def exponent(eta):
+    """n of the constant-loss element K_c ~ (i f)^n with the loss factor eta: (2 / pi) arctan(eta)
+    (a number or an array)."""
+    return 2.0 / np.pi * np.arctan(eta)
 
 
 def constant_loss(eta, f_hz, f_ref_hz) -> np.ndarray:
     """K_c(f) / K = (1 + i eta) (f / f_ref)^n: the causal rubber of loss factor ``eta`` whose
     storage stiffness is K at ``f_ref_hz`` (arrays broadcast; Hz)."""
     eta = np.asarray(eta, dtype=float)
-    n = 2.0 / np.pi * np.arctan(eta)
-    return (1.0 + 1j * eta) * (np.asarray(f_hz, dtype=float) / np.asarray(f_ref_hz, dtype=float)) ** n
+    return ((1.0 + 1j * eta)
+            * (np.asarray(f_hz, dtype=float) / np.asarray(f_ref_hz, dtype=float)) ** exponent(eta))
 
 
 @dataclass(frozen=True)
