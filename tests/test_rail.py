@@ -7,7 +7,7 @@ import pytest
 
 from mbs import Parameters, Scenario
 from mbs.analysis.receptance import point_receptance
-from mbs.physics.rail import EB_RAIL_BAND_HZ, rail_modal, timoshenko_branches
+from mbs.physics.rail import EB_RAIL_BAND_HZ, rail_modal, rail_modes, timoshenko_branches
 from mbs.physics.scenario import scenario_track
 from mbs.physics.track import build_track
 from mbs.util.errors import ParameterError
@@ -344,3 +344,18 @@ def test_rail_loss_factor_converges_the_pinned_pinned_peak():
     assert peak[0.0, 120][1] > 1.5 * peak[0.0, 60][1]
     assert peak[0.02, 120][1] == pytest.approx(peak[0.02, 60][1], rel=0.03)
     assert peak[0.02, 120][0] == pytest.approx(peak[0.02, 60][0], rel=1e-3)
+
+
+@pytest.mark.parametrize("m", [1, 3, 4, 5, 8])
+def test_rail_modes_are_the_sines_for_any_number_of_wheels(m):
+    """The recurrence runs the wheels four at a time: each count (a partial group too) gives
+    scale sin(k pi x / L), zero off the span, and leaves the entries off ``pos`` alone."""
+    L, scale, NM = 60.0, 0.13, 180
+    xi = np.linspace(-2.0, 63.0, m)           # wheels before, on and past the span
+    pos = np.arange(NM) * 2                   # a layout with gaps, as the track basis' work layout
+    Z = np.full((m, 2 * NM), 7.0)
+    rail_modes(xi, L, scale, Z, pos)
+    on = (xi >= 0) & (xi <= L)
+    ref = np.where(on[:, None], scale * np.sin(np.outer(xi, np.arange(1, NM + 1)) * np.pi / L), 0.0)
+    assert np.abs(Z[:, pos] - ref).max() < 1e-13
+    assert (Z[:, pos + 1] == 7.0).all()

@@ -91,31 +91,48 @@ def rail_modal(p, rail: str, NM: int, L: float) -> tuple[np.ndarray, np.ndarray,
     return mass, stiffness, damping
 
 
+@numba.njit(cache=True, inline="always")
+def _sine_pair(x, L):
+    """(2 cos th, sin th), th = pi x / L, for a position x (m) in [0, L]; (0, 0) outside, which
+    keeps that wheel's row of mode shapes zero."""
+    if 0.0 <= x <= L:
+        th = np.pi * x / L
+        return 2.0 * np.cos(th), np.sin(th)
+    return 0.0, 0.0
+
+
 @numba.njit(cache=True)
 def rail_modes(xi, L, scale, Z, pos):
     """Z[w, pos[k]] = scale sin((k + 1) pi xi[w] / L) for the modes k < len(pos), by the
     Chebyshev recurrence; zero outside [0, L]. ``pos`` places the modes in Z's rows (arange for
     their own order, or a track basis' work layout, whose other entries are left alone).
 
-    Compiled, because both engines evaluate it under every wheel at every step; the wheels'
-    recurrences run interleaved (the loop over modes is outermost) so they overlap in the CPU.
+    Compiled, because both engines evaluate it under every wheel at every step. The wheels run
+    four at a time with their recurrences in registers (s: sin k th, p: sin (k - 1) th), so that
+    four independent chains overlap in the CPU; it allocates nothing, so that it can run in a
+    kernel without numba's runtime.
     """
     m = xi.shape[0]
-    c2 = np.zeros(m)
-    s = np.zeros(m)
-    s_prev = np.zeros(m)
-    for w in range(m):
-        if 0.0 <= xi[w] <= L:            # outside the window s = s_prev = 0 keeps the row zero
-            th = np.pi * xi[w] / L
-            c2[w] = 2.0 * np.cos(th)
-            s[w] = np.sin(th)
-    for k in range(pos.shape[0]):
-        p = pos[k]
-        for w in range(m):
-            Z[w, p] = scale * s[w]
-            s_next = c2[w] * s[w] - s_prev[w]
-            s_prev[w] = s[w]
-            s[w] = s_next
+    for w0 in range(0, m, 4):
+        c0, s0 = _sine_pair(xi[w0], L)
+        c1, s1 = _sine_pair(xi[w0 + 1], L) if w0 + 1 < m else (0.0, 0.0)
+        c2, s2 = _sine_pair(xi[w0 + 2], L) if w0 + 2 < m else (0.0, 0.0)
+        c3, s3 = _sine_pair(xi[w0 + 3], L) if w0 + 3 < m else (0.0, 0.0)
+        p0 = p1 = p2 = p3 = 0.0
+        n_w = min(4, m - w0)
+        for k in range(pos.shape[0]):
+            p = pos[k]
+            Z[w0, p] = scale * s0
+            if n_w > 1:
+                Z[w0 + 1, p] = scale * s1
+            if n_w > 2:
+                Z[w0 + 2, p] = scale * s2
+            if n_w > 3:
+                Z[w0 + 3, p] = scale * s3
+            s0, p0 = c0 * s0 - p0, s0
+            s1, p1 = c1 * s1 - p1, s1
+            s2, p2 = c2 * s2 - p2, s2
+            s3, p3 = c3 * s3 - p3, s3
 
 
 def rail_modes_at_sleepers(N: int, NM: int, ls: float, mr: float) -> np.ndarray:
