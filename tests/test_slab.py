@@ -53,7 +53,7 @@ def test_blocks_reproduce_the_window_and_its_inverse(window):
     Z = np.zeros((4, window.n))
     Z[:, :window.NM] = Zp
     Hr = np.empty((4, 4))
-    rail_flexibility(inv, b.pack(Z), np.zeros((4, inv.tau.shape[0])), Hr)
+    rail_flexibility(inv, b.pack(Z), np.zeros((4, inv.tau.shape[0])), Hr, np.empty((4, 2)))
     ref = Z @ np.linalg.solve(A, Z.T)
     assert np.allclose(Hr, ref, rtol=1e-10, atol=0)
 

@@ -9,7 +9,7 @@ import pytest
 from mbs import Parameters
 from mbs.physics.track import build_track
 from mbs.physics.track_basis import (apply_inverse, apply_inverse_rail, block_of_mode, dst2_matrix,
-                             newmark_predict, rail_flexibility, shift_structured)
+                             newmark_predict, rail_flexibility, shift_structured, shift_work)
 
 SIZES = [(60, 180), (40, 100), (80, 240), (7, 30), (60, 1), (20, 47)]
 DT, BETA, GAMMA = 5e-4, 0.25, 0.5
@@ -97,7 +97,7 @@ def test_wheel_flexibility_matches_dense(track):
     Zw = np.zeros((4, b.n_work))
     Zw[:, inv.rail_pos] = Z
     H = np.empty((4, 4))
-    rail_flexibility(inv, Zw, np.empty((4, b.idx.shape[0])), H)
+    rail_flexibility(inv, Zw, np.empty((4, b.idx.shape[0])), H, np.empty((4, 2)))
     H_ref = Z @ X_ref[:track.NM]
     assert np.abs(H - H_ref).max() < 1e-11 * np.abs(H_ref).max()
 
@@ -117,6 +117,7 @@ def test_shift_matches_the_physical_shift(track):
     assert np.allclose(track.shift(u[0]), ref[0], atol=1e-12)
     inv = b.inverse(A0, A1)
     w = [b.pack(b.to_structured(x)) for x in u]
-    shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, b.S_rail, b.S_dst, *w)
+    shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, b.S_rail, b.S_dst, *w,
+                     shift_work(b.S_rail, b.S_dst))
     for x, r in zip(w, ref):
         assert np.allclose(b.to_physical(b.unpack(x)), r, atol=1e-12)

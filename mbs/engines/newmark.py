@@ -25,8 +25,8 @@ from ..physics.scenario import CoupledModel, build
 from .protocol import EngineBase, wants_progress
 from ..util.progress import progress_bar
 from ..physics.track import rail_modes
-from ..physics.track_basis import (FAST, TrackInverse, apply_inverse, newmark_predict, rail_flexibility,
-                           shift_structured)
+from ..physics.track_basis import (FAST, STEP_KERNEL, TrackInverse, apply_inverse,
+                                   newmark_predict, rail_flexibility, shift_structured)
 
 CHUNK = 2000  # steps between progress updates
 
@@ -55,11 +55,11 @@ def _matvec(A, x, out):
 def workspace(nv: int, nt: int, n_tau: int) -> tuple:
     """The march's scratch arrays for nv vehicle and nt track coordinates, as five arrays: a
     caller keeps one and passes it to every _march call instead of allocating per call."""
-    return (np.zeros((9, nt)), np.zeros((4, n_tau)), np.zeros((3, nv)), np.zeros((10, 4)),
+    return (np.zeros((9, nt)), np.zeros((4, n_tau)), np.zeros((3, nv)), np.zeros((24, 4)),
             np.zeros((2, 3)))
 
 
-@numba.njit(cache=True, fastmath=FAST)
+@numba.njit(**STEP_KERNEL)
 def _march(n0, n1, c, t, zv, xi, shifts,
            Av, Bv, gv, uv, unb, omega, wheel, Gv, Hv,
            L, mode_scale, inv, S_rail, S_dst,
@@ -80,12 +80,14 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     through Rv = Kv_eff^-1 Wh^T, the tangent gb is in Kv_eff. out_F: each hanger's force beyond
     k (w . x) + c (w . v), sum fb - soft (e - e0).
     Scratch arrays (``workspace``, kept by the caller between calls): wt (9, nt), E (4, n_tau),
-    wv (3, nv), w4 (10, 4), w3 (2, 3).
+    wv (3, nv), w4 (24, 4), w3 (2, 3); with them the march allocates nothing.
     """
     a0, a1, a2, a3, a4, a5 = c[0], c[1], c[2], c[3], c[4], c[5]
     Z, xt, xc, work, f_rail = wt[0:4], wt[4], wt[5], wt[6:8], wt[8]   # Z: rail modes at the wheels
     xv, pv, tmp = wv[0], wv[1], wv[2]
     H, Hr, dlin, zr = w4[0:4], w4[4:8], w4[8], w4[9]
+    w_contact, zy = w4[10:20], w4[20:24, :2]    # solve_compressions' and rail_flexibility's
+    shift_tmp = wt[6:9]             # free at a step's start, before the predictor uses work
     p0c, p1c = w3[0], w3[1]
     p0c[0], p0c[1], p0c[2] = a0, a2, a3
     p1c[0], p1c[1], p1c[2] = a1, a4, a5
@@ -96,7 +98,8 @@ def _march(n0, n1, c, t, zv, xi, shifts,
     xc[:] = 0.0         # the track's response to the wheel loads: none without contact
     for n in range(n0, n1):
         for _ in range(shifts[n + 1] - shifts[n]):
-            shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, S_rail, S_dst, qt, vt, at)
+            shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, S_rail, S_dst, qt, vt, at,
+                             shift_tmp)
         f = unb * np.cos(omega * t[n + 1])
         for i in range(nv):
             pv[i] = a0 * qv[i] + a2 * vv[i] + a3 * av[i]
@@ -121,7 +124,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
                     H[w, v] = Hv[w, v]
             if NM > 0:
                 rail_modes(xi[n + 1], L, mode_scale, Z, inv.rail_pos)
-                rail_flexibility(inv, Z, E, Hr)
+                rail_flexibility(inv, Z, E, Hr, zy)
                 for w in range(4):
                     acc = 0.0
                     for i in range(nt):
@@ -130,7 +133,7 @@ def _march(n0, n1, c, t, zv, xi, shifts,
                     dlin[w] -= acc
                     for v in range(4):
                         H[w, v] += Hr[w, v]
-            if solve_compressions(dlin, H, G, P, tol, 60) < 0:
+            if solve_compressions(dlin, H, G, P, tol, 60, w_contact) < 0:
                 return n
             for i in range(nv):
                 for w in range(4):
@@ -157,14 +160,17 @@ def _march(n0, n1, c, t, zv, xi, shifts,
         for i in range(nt):
             xt[i] += xc[i]
         newmark_update(xt, qt, vt, at, c)
-        if not np.all(np.isfinite(qv)):
-            return n
-        out_q[n + 1] = qv
-        out_v[n + 1] = vv
-        out_a[n + 1] = av
-        out_P[n + 1] = P
-        if NM > 0:
-            out_zr[n + 1] = zr
+        for i in range(nv):
+            if not np.isfinite(qv[i]):
+                return n
+        for i in range(nv):
+            out_q[n + 1, i] = qv[i]
+            out_v[n + 1, i] = vv[i]
+            out_a[n + 1, i] = av[i]
+        for w in range(4):
+            out_P[n + 1, w] = P[w]
+            if NM > 0:
+                out_zr[n + 1, w] = zr[w]
     return n1
 
 

@@ -18,12 +18,12 @@ import math
 import numba
 import numpy as np
 
-from ..physics.track_basis import FAST
+from ..physics.track_basis import STEP_KERNEL
 from ..util.errors import ParameterError, SolverError
 from .newmark_stepper import LAG_UPDATES, N_DAMPERS, N_SENSORS, NewmarkStepper, _advance
 
 
-@numba.njit(cache=True, fastmath=FAST)
+@numba.njit(**STEP_KERNEL)
 def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
                 c_ref, dc, ref, active, stale,
                 KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
@@ -50,7 +50,7 @@ def _advance_batch(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_st
 
 
 # the same loop over threads (a function of its own: numba caches one kernel per function)
-@numba.njit(cache=True, fastmath=FAST, parallel=True)
+@numba.njit(parallel=True, **STEP_KERNEL)
 def _advance_batch_parallel(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
                 c_ref, dc, ref, active, stale,
                 KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..analysis.results import Result, make_result
 from ..physics.scenario import Scenario, build
-from ..physics.track_basis import FAST
+from ..physics.track_basis import FAST, STEP_KERNEL
 from ..physics.vehicle import WHEEL_FRAME, frame_point_weights, hanger_frame_points
 from ..util.blas import single_thread
 from ..util.errors import ParameterError, SolverError
@@ -173,7 +173,9 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv, Gv, 
     refactorising, and as exact over the env's range (c_min..c_max: Kinv, Av, Bv within 1e-15
     of a fresh inverse's, relative to their largest entry, as the Cholesky's); far outside it
     (0 and 1e7 N s/m mixed) within 1e-14 (Bv 4e-13), where I + D P's condition grows. Falls
-    back to a Cholesky refactorisation if that 8 x 8 system is singular."""
+    back to a Cholesky refactorisation if that 8 x 8 system is singular. Returns False if that
+    fails too (K + a0 M + a1 C not numerically positive definite: the caller reports the step
+    as failed; it runs without numba's runtime, so there is no LAPACK fallback)."""
     nv = KaM.shape[0]
     for i in range(nv):
         for j in range(nv):
@@ -195,7 +197,7 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv, Gv, 
             for j in range(nv):
                 A[i, j] = KaM[i, j] + a1 * C[i, j]
         if not _spd_inverse(A, Kinv, Bv):
-            Kinv[:, :] = np.linalg.inv(A)
+            return False                     # K + a0 M + a1 C is not numerically SPD
     # M is diagonal (masses and inertias, checked at construction); C is sparse
     for i in range(nv):
         for j in range(nv):
@@ -221,9 +223,10 @@ def _rebuild(KaM, C0, Wh, c, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv, Gv, 
     for w in range(wheel.shape[0]):
         for v in range(wheel.shape[0]):
             Hv[w, v] = Gv[wheel[w], v]
+    return True
 
 
-@numba.njit(cache=True, fastmath=FAST)
+@numba.njit(**STEP_KERNEL)
 def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c_app, u_app,
              c_ref, dc, ref, active, stale,
              KaM, C0, Wh, a1, M, fg, fu, Fw, S, q_ref,
@@ -267,18 +270,24 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
                     at_ref = False
             if at_ref:
                 # the scenario's own coefficients: newmark.solve's arrays, bit for bit
-                Av[:, :] = ref[0]
-                Bv[:, :] = ref[1]
-                Kinv[:, :] = ref[2]
-                Gv[:, :] = ref[3]
-                Hv[:, :] = ref[4]
-                gv[:] = ref[5][:, 0]
-                uv[:] = ref[6][:, 0]
+                for i in range(nv):
+                    for j in range(nv):
+                        Av[i, j] = ref[0][i, j]
+                        Bv[i, j] = ref[1][i, j]
+                        Kinv[i, j] = ref[2][i, j]
+                    for w in range(Gv.shape[1]):
+                        Gv[i, w] = ref[3][i, w]
+                    gv[i] = ref[5][i, 0]
+                    uv[i] = ref[6][i, 0]
+                for w in range(Hv.shape[0]):
+                    for v in range(Hv.shape[1]):
+                        Hv[w, v] = ref[4][w, v]
                 if active:
                     _matvec(Kinv, f_load, gv)
             else:
-                _rebuild(KaM, C0, Wh, dc, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv, Gv,
-                         Hv, Kinv, C, wb)
+                if not _rebuild(KaM, C0, Wh, dc, a1, M, f_load, fu, wheel, ref, Av, Bv, gv, uv,
+                                Gv, Hv, Kinv, C, wb):
+                    return n
             stale[0] = False
         elif active:
             _matvec(Kinv, f_load, gv)
@@ -290,8 +299,9 @@ def _advance(n0, n_steps, hold, c_cmd, u_cmd, decay, mean_w, c_state, u_state, c
         if done != n1:
             return done
         for k in range(n + 1, n1 + 1):
-            out_c[k] = c_app
-            out_u[k] = u_app
+            for h in range(nh):
+                out_c[k, h] = c_app[h]
+                out_u[k, h] = u_app[h]
         n = n1
     _chunk_outputs(n0, end, out_a, out_P, qv, vv, q_ref, S, Fw, Wh, sensors, msq)
     return end

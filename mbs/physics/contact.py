@@ -111,30 +111,33 @@ def _residual(delta, H, phi, dlin, g):
 
 
 @numba.njit(cache=True)
-def solve_compressions(dlin, H, G, P, tol, max_iter):
+def contact_work(n):
+    """solve_compressions' scratch for n contacts."""
+    return np.empty((6 + n, n))
+
+
+@numba.njit(cache=True)
+def solve_compressions(dlin, H, G, P, tol, max_iter, work):
     """Solve delta + H hertz(delta) = dlin for the compressions delta (m), H (m/N) a contact
     flexibility: the implicit contact of one time step once the linear part is condensed onto
     the contacts (both engines). P: in, the guess; out, the forces (N). Returns the Newton
-    iterations used, or -1 if |residual| did not fall below tol (m) in max_iter."""
+    iterations used, or -1 if |residual| did not fall below tol (m) in max_iter. work: scratch
+    (6 + n, n) for n contacts (``contact_work``), so that it allocates nothing."""
     n = dlin.shape[0]
-    delta = np.empty(n)
+    delta, g, phi, dphi, step, trial = work[0], work[1], work[2], work[3], work[4], work[5]
+    J = work[6:6 + n]
     for i in range(n):
         delta[i] = dlin[i]
         for j in range(n):
             delta[i] -= H[i, j] * P[j]
-    g = np.empty(n)
-    phi = np.empty(n)
-    dphi = np.empty(n)
-    J = np.empty((n, n))
-    step = np.empty(n)
-    trial = np.empty(n)
     for it in range(max_iter):
         for i in range(n):
             phi[i] = hertz_force(delta[i], G)
             dphi[i] = hertz_stiffness(delta[i], G)
         gnorm = _residual(delta, H, phi, dlin, g)
         if gnorm <= tol:
-            P[:] = phi
+            for i in range(n):
+                P[i] = phi[i]
             return it
         for i in range(n):
             for j in range(n):
@@ -149,5 +152,6 @@ def solve_compressions(dlin, H, G, P, tol, max_iter):
             if _residual(trial, H, phi, dlin, g) < gnorm or lam < 1e-9:
                 break
             lam *= 0.5
-        delta[:] = trial
+        for i in range(n):
+            delta[i] = trial[i]
     return -1

@@ -41,7 +41,7 @@ from ..util.errors import ParameterError
 from .parameters import Parameters
 from .rail import DEFAULT_RAIL, RAIL_SYMBOLS, ModalRailWindow, rail_modal, rail_modes, rail_modes_at_sleepers
 from .track import _shift_matrix
-from .track_basis import TrackBasis, block_of_mode, dst2_matrix, shift_structured
+from .track_basis import TrackBasis, block_of_mode, dst2_matrix, shift_structured, shift_work
 
 SLAB_BASES = ("rigid", "elastic")
 DEFAULT_SLAB_MODES_PER_BAY = 2     # convergence: docs/slab.md
@@ -112,7 +112,7 @@ class SlabWindow(ModalRailWindow):
         zero = np.zeros_like(u)
         s_pos, b_pos = b.group_positions
         shift_structured(np.arange(self.NM), s_pos, b_pos, b.S_rail, b.S_dst, u, zero,
-                         zero.copy())
+                         zero.copy(), shift_work(b.S_rail, b.S_dst))
         return u
 
 

@@ -32,7 +32,7 @@ from ..util.errors import ParameterError
 from .parameters import Parameters
 from .rail import (DEFAULT_RAIL, RAIL_SYMBOLS, ModalRailWindow, rail_modal,  # noqa: F401
                    rail_modes, rail_modes_at_sleepers)                      # (re-exported)
-from .track_basis import TrackBasis, build_basis, shift_structured
+from .track_basis import TrackBasis, build_basis, shift_structured, shift_work
 
 TRACK_OPTIONS = ("ballasted", "slab", "rigid")   # slab: mbs.physics.slab
 
@@ -75,7 +75,7 @@ class TrackWindow(ModalRailWindow):
         NM, N = self.NM, self.N
         pos = np.arange(self.n)
         shift_structured(pos[:NM], pos[NM:NM + N], pos[NM + N:], b.S_rail, b.S_dst,
-                         u, zero, zero.copy())
+                         u, zero, zero.copy(), shift_work(b.S_rail, b.S_dst))
         return b.to_physical(u)
 
 

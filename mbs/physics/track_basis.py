@@ -316,6 +316,14 @@ def build_basis(track) -> TrackBasis:
 # Reassociation lets LLVM vectorise the sums; no flag that assumes finite values (the engines
 # test their states for NaN and inf).
 FAST = {"reassoc", "contract"}
+# The time-stepping kernels (newmark._march, the stepper's _advance, the batch's loops) run
+# without numba's runtime: they allocate nothing (their callers pass every scratch array, as
+# the kernels below take theirs), and numba then emits none of the atomic reference counting
+# it wraps around each array argument, view and call otherwise, 13 % of a Newmark step and
+# most of the fixed cost of a short chunk (docs/control.md, "Speed"). A kernel that allocates
+# does not compile under these options, so an allocation cannot slip back in unnoticed.
+# (numba's `_nrt` option; the functions a kernel calls are compiled with its options.)
+STEP_KERNEL = dict(cache=True, fastmath=FAST, _nrt=False)
 
 @numba.njit(cache=True, fastmath=FAST)
 def block_apply(idx, size, A, x, out):
@@ -421,9 +429,10 @@ def newmark_predict(inv, p0c, p1c, qt, vt, at, work, out):
 
 
 @numba.njit(cache=True, fastmath=FAST)
-def rail_flexibility(inv, Z, E, Hr):
+def rail_flexibility(inv, Z, E, Hr, zy):
     """Hr = Z A^-1 Z^T: the track's (4, 4) flexibility at the four wheels, Z (4, n_work) the
-    rail mode shapes under them in the work layout (zero off the rail modes); E (4, nb) work.
+    rail mode shapes under them in the work layout (zero off the rail modes); E (4, nb) and zy
+    (4, 2) work.
 
     With the blocks' rail-rail inverses diag(d_inv) - tau c c^T and the Woodbury term:
     Hr = Z diag(d_inv) Z^T - sum_b tau_b e_b e_b^T + (Z Y) Wm (Z Y)^T, e_b = sum_{k in b} c_k Z[:, k].
@@ -431,7 +440,6 @@ def rail_flexibility(inv, Z, E, Hr):
     nb = inv.tau.shape[0]
     n = Z.shape[1]
     Y, Wm, d_inv, c, tau = inv.Yt, inv.Wm, inv.d_inv, inv.pad_c, inv.tau
-    zy = np.zeros((4, 2))
     for w in range(4):
         for v in range(w, 4):
             acc = 0.0
@@ -482,15 +490,21 @@ def _project3(A, pos, q, v, a, tmp):
 
 
 @numba.njit(cache=True)
-def shift_structured(rail_pos, s_pos, b_pos, S_rail, S_dst, q, v, a):
+def shift_work(S_rail, S_dst):
+    """shift_structured's scratch for a basis' S_rail and S_dst."""
+    return np.empty((3, max(S_rail.shape[0], S_dst.shape[0])))
+
+
+@numba.njit(cache=True)
+def shift_structured(rail_pos, s_pos, b_pos, S_rail, S_dst, q, v, a, tmp):
     """Move a track state (coordinates, velocities, accelerations) forward by one sleeper spacing,
     in place; rail_pos, s_pos, b_pos locate the rail modes, s_hat and b_hat in the vectors.
 
     Rail modes are projected (q' = S q); the sleeper and ballast states, which in physical
     coordinates move one place back with a bay at rest entering at the front, map by
-    Psi^T Sh Psi in the DST basis.
+    Psi^T Sh Psi in the DST basis. tmp: scratch (3, >= max(len(S_rail), len(S_dst))), so that
+    it allocates nothing (the track's n_work columns are enough).
     """
-    tmp = np.empty((3, max(S_rail.shape[0], S_dst.shape[0])))
     _project3(S_rail, rail_pos, q, v, a, tmp)
     _project3(S_dst, s_pos, q, v, a, tmp)
     _project3(S_dst, b_pos, q, v, a, tmp)

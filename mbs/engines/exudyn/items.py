@@ -41,7 +41,7 @@ import numpy as np
 
 from ...physics.parameters import GRAVITY
 from ...physics.track import rail_modes
-from ...physics.track_basis import shift_structured
+from ...physics.track_basis import shift_structured, shift_work
 from ...physics.vehicle import (DRAWING_HEIGHTS, WHEEL_FRAME, bending_modes, body_index, body_kind,
                                 body_positions, connectors, motor_positions, reduced_bodies)
 from . import newton as kn
@@ -98,6 +98,7 @@ class TrackSubstructure:
                 stiffnessMatrix=-b.kw * UU, dampingMatrix=-b.cw * UU,
                 jacobianUserFunction=linear_jacobian(exu, UU.shape[0], sparse=False)))
         self._pos = (np.arange(self.NM),) + b.group_positions
+        self._shift_work = shift_work(b.S_rail, b.S_dst)
 
     def ltg(self, mbs) -> np.ndarray:
         """Global ODE2 indices of the structured track coordinates."""
@@ -113,7 +114,7 @@ class TrackSubstructure:
 
     def shift(self, q, v, a):
         """Move the window by one sleeper spacing: structured state arrays, in place."""
-        shift_structured(*self._pos, self.basis.S_rail, self.basis.S_dst, q, v, a)
+        shift_structured(*self._pos, self.basis.S_rail, self.basis.S_dst, q, v, a, self._shift_work)
 
     def modes(self, xi, out=None) -> np.ndarray:
         """Rail mode shapes (len(xi), NM) at window positions xi (m)."""

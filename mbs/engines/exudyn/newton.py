@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from ...physics.rail import rail_modes
-from ...physics.contact import hertz_force, hertz_stiffness, solve_compressions
+from ...physics.contact import contact_work, hertz_force, hertz_stiffness, solve_compressions
 from ...physics.track_basis import apply_inverse, rail_flexibility
 
 
@@ -101,7 +101,7 @@ def _contact_increment(y, q, H, Z, wheel, wsign, rail, zv, G, scale, tol, P, w):
     Hs = scale * H
     rhs = d - Ay + Hs @ P0
     P[:] = P0
-    it = solve_compressions(rhs, Hs, G, P, tol, 60)
+    it = solve_compressions(rhs, Hs, G, P, tol, 60, contact_work(n))
     if it > 0:
         for i in range(n):
             w[i] = scale * (P[i] - P0[i])
@@ -158,7 +158,7 @@ def track_newton_update(y, q, v, a, Xv, Hv, inv, Z, Zw, E, Hr, trk_ltg, inv_scal
     for w in range(n):
         for k in range(NM):
             Zw[w, inv.rail_pos[k]] = Z[w, k]
-    rail_flexibility(inv, Zw, E, Hr)
+    rail_flexibility(inv, Zw, E, Hr, np.empty((4, 2)))
     H = np.empty((n, n))
     for i in range(n):
         for j in range(n):

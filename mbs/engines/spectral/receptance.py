@@ -18,7 +18,7 @@ from ...util.kernel_cache import cache_root, kernel_key, package_version
 from ...physics.scenario import Scenario, scenario_track, wheel_schedule
 from ...physics.slab import SLAB_SYMBOLS
 from ...physics.track import TRACK_SYMBOLS, rail_modes
-from ...physics.track_basis import apply_inverse, newmark_predict, shift_structured
+from ...physics.track_basis import apply_inverse, newmark_predict, shift_structured, shift_work
 from ..newmark import newmark_constants, newmark_update
 
 RECEPTANCE_VERSION = 3      # 3: the rail's beam theory (Scenario.rail) and RAIL_SYMBOLS in the key; part of the disk-cache key (with the constants, the package version and
@@ -105,9 +105,10 @@ def _impulse_run(c, xi, shifts, k0, j, L, scale, inv, S_rail, S_dst, out):
     Z = np.zeros((4, nt))
     p0c = np.array([c[0], c[2], c[3]])
     p1c = np.array([c[1], c[4], c[5]])
+    work3 = shift_work(S_rail, S_dst)
     for n in range(out.shape[0] - 1):
         for _ in range(shifts[n + 1] - shifts[n]):
-            shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, S_rail, S_dst, qt, vt, at)
+            shift_structured(inv.rail_pos, inv.s_pos, inv.b_pos, S_rail, S_dst, qt, vt, at, work3)
         newmark_predict(inv, p0c, p1c, qt, vt, at, work, xt)
         rail_modes(xi[n + 1], L, scale, Z, inv.rail_pos)
         if n + 1 == k0:
