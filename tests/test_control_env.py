@@ -79,6 +79,24 @@ def test_rebuilt_iteration_arrays_equal_a_fresh_inverse():
     assert not _woodbury_inverse(np.eye(18), np.eye(18)[:, :8].copy(), np.eye(8), d,
                                  np.empty((18, 18)), np.empty((34, 8)))
 
+
+def test_a_rebuild_that_cannot_factorise_stops_the_run_at_its_time():
+    """Where neither the Woodbury update nor a Cholesky refactorisation works, advance() raises
+    a SolverError naming the time reached instead of marching on undefined iteration arrays
+    (the kernels run without numba's runtime, so the rebuild has no LAPACK fallback). Both are
+    broken on purpose: P = -(a1 dc)^-1 I makes I + D P zero, and a negative K_eff is not
+    positive definite."""
+    from mbs.util.errors import SolverError
+    st = NewmarkStepper(Scenario(duration=0.05, seed=5))
+    st.advance(8, st.c_passive)
+    dc = 100.0
+    st._ref[8][:] = -np.eye(8) / (st.a1 * dc)      # in place: the kernel's arguments hold them
+    st.KaM[:] = -np.eye(st.KaM.shape[0])
+    with pytest.raises(SolverError) as err:
+        st.advance(4, st.c_passive + dc)
+    assert err.value.time_reached == pytest.approx(8 * st.dt)
+    assert st.n == 8
+
 def short_env(**kw):
     kw = {"settle_s": 0.1, "episode_s": 0.1, **kw}
     return gym.make("MotorSuspensionControl-v0", **kw)
