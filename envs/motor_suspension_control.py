@@ -153,6 +153,25 @@ ENGINE_DT = 5e-4
 _NORMS = BoundedCache(256)
 
 
+def motion_weights(weights: dict) -> np.ndarray:
+    """The cost's weights of the three normalised mean squares (motor_z, motor_pitch, frame),
+    divided by their sum: passive Table 1's motion cost is then 1 per step on average."""
+    w = np.array([weights["motor_z"], weights["motor_pitch"], weights["frame"]])
+    return w / w.sum()
+
+
+def step_cost(mean_square, norm, w_motion, w_rate, a, prev):
+    """(motion, rate, cost) of a control step: motion = w_motion . (mean_square / norm), the
+    normalised mean squares of motor bounce and pitch acceleration and frame acceleration
+    weighted by ``motion_weights``; rate = |(a - prev) / 2|^2 / 8, the action's change on
+    [-1, 1] per damper; cost = motion + w_rate rate. One vehicle ((3,), (8,) arrays: scalars
+    out) or a batch ((n, 3), (n, 8): (n,) out)."""
+    motion = (mean_square / norm) @ w_motion
+    d = a - prev
+    rate = (d * d).sum(axis=-1) / (4.0 * N_DAMPERS)
+    return motion, rate, motion + w_rate * rate
+
+
 def passive_norm(stepper: NewmarkStepper, settle_steps: int) -> np.ndarray:
     """(J_z0, J_b0, J_f0): the mean squares of the passive design's run over the stepper's
     scenario after ``settle_steps`` (the normalisation episode); leaves the stepper at t = 0."""
@@ -209,6 +228,7 @@ class MotorSuspensionControlEnv(gym.Env):
         if w["motor_z"] + w["motor_pitch"] + w["frame"] <= 0:
             raise ParameterError("weights: motor_z, motor_pitch and frame must not all be 0")
         self.weights = w
+        self._w_motion = motion_weights(w)
         if sensor_noise is not None:
             sensor_noise = tuple(float(in_range(f"sensor_noise[{i}]", s, 0.0, 1e6))
                                  for i, s in enumerate(sensor_noise))
@@ -305,17 +325,12 @@ class MotorSuspensionControlEnv(gym.Env):
         else:
             chunk = st._step_chunk(self.substeps, st.c_passive, self.lag_s, a * self.f_max, True,
                                 per_step)
-        w, n0 = self.weights, self._norm
-        terms = chunk.mean_square / n0
-        motion = ((w["motor_z"] * terms[0] + w["motor_pitch"] * terms[1] + w["frame"] * terms[2])
-                  / (w["motor_z"] + w["motor_pitch"] + w["frame"]))
-        d = (a - self._prev) / 2.0
-        rate = float(d @ d) / N_DAMPERS
-        cost = motion + w["rate"] * rate
+        motion, rate, cost = step_cost(chunk.mean_square, self._norm, self._w_motion,
+                                       self.weights["rate"], a, self._prev)
         self._prev = a
         self._k += 1
         truncated = self._k >= self.n_control
-        info = {"t": chunk.t, "cost_motion": float(motion), "cost_rate": rate,
+        info = {"t": chunk.t, "cost_motion": float(motion), "cost_rate": float(rate),
                 "contact_loss": chunk.min_contact_force <= 0.0, "clipped": clipped,
                 "damping": st.c_state.copy()}
         if self.actuator == "active":

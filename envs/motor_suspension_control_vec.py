@@ -44,7 +44,7 @@ from mbs import ParameterError
 from mbs.engines.newmark_batch import NewmarkBatch
 from mbs.engines.newmark_stepper import N_DAMPERS, N_SENSORS
 
-from .motor_suspension_control import N_OBS, MotorSuspensionControlEnv
+from .motor_suspension_control import N_OBS, MotorSuspensionControlEnv, motion_weights, step_cost
 
 AUTORESET_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
 
@@ -86,9 +86,8 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
         self._speed = np.zeros(n)
         self._autoreset = np.zeros(n, dtype=bool)
         self._obs = np.zeros((n, N_OBS), dtype=np.float32)
-        w = e0.weights
-        self._w = np.array([w["motor_z"], w["motor_pitch"], w["frame"]])
-        self._w_rate = w["rate"]
+        self._w_motion = motion_weights(e0.weights)
+        self._w_rate = e0.weights["rate"]
 
     # --- resets ----------------------------------------------------------------------------
     def _reset_slot(self, i, seed, options):
@@ -152,12 +151,9 @@ class MotorSuspensionControlVecEnv(gym.vector.VectorEnv):
             c = np.broadcast_to(self.batch.template.c_passive, (n, N_DAMPERS))
             sensors, msq, pmin = self.batch.advance(e0.substeps, c, e0.lag_s, a * e0.f_max,
                                                     run=run, lag_update=e0.lag_update)
-        terms = msq / self._norm
-        motion = (self._w[0] * terms[:, 0] + self._w[1] * terms[:, 1]
-                  + self._w[2] * terms[:, 2]) / (self._w[0] + self._w[1] + self._w[2])
-        d = (a - self._prev) / 2.0
-        rate = np.einsum("ij,ij->i", d, d) / N_DAMPERS
-        rewards = -(motion + self._w_rate * rate)
+        motion, rate, cost = step_cost(msq, self._norm, self._w_motion, self._w_rate, a,
+                                       self._prev)
+        rewards = -cost
         self._prev = np.where(run[:, None], a, self._prev)
         self._k += run
         truncated = run & (self._k >= e0.n_control)
