@@ -97,6 +97,44 @@ def test_a_rebuild_that_cannot_factorise_stops_the_run_at_its_time():
     assert err.value.time_reached == pytest.approx(8 * st.dt)
     assert st.n == 8
 
+
+_COUNT_ALLOCATIONS = """
+import numpy as np
+from numba.core.runtime import rtsys
+from mbs import Scenario
+from mbs.engines.newmark_batch import NewmarkBatch
+from mbs.engines.newmark_stepper import NewmarkStepper
+rng = np.random.default_rng(0)
+st = NewmarkStepper(Scenario(duration=0.5, seed=1))
+b = NewmarkBatch(st, 3)
+st.advance(40, st.c_passive)
+for i in range(3):
+    b.load(i, st)
+b.advance(4, rng.uniform(500, 8000, (3, 8)), 0.01)        # every kernel compiled or loaded
+before = rtsys.get_allocation_stats().alloc
+for k in range(50):        # 200 steps: window shifts, contact solves, rebuilds with the lag
+    st.advance(4, rng.uniform(500, 8000, 8), 0.01)
+    b.advance(4, rng.uniform(500, 8000, (3, 8)), 0.01, lag_update="step")
+print(rtsys.get_allocation_stats().alloc - before)
+"""
+
+
+def test_the_step_kernels_allocate_nothing():
+    """The stepper's and the batch's kernels, and everything they call, allocate nothing
+    while they march (numba's allocation count, NUMBA_NRT_STATS): their step kernels run
+    without numba's runtime (STEP_KERNEL), which refuses to compile an allocation in their own
+    code, but a function they call that was compiled earlier for another caller is linked as
+    it is, so only this count sees an allocation there. Before the scratch arrays came from the
+    callers, these 200 steps allocated 6661 times."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    r = subprocess.run([sys.executable, "-c", _COUNT_ALLOCATIONS], capture_output=True,
+                       text=True, timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout.split()[-1]) == 0
+
 def short_env(**kw):
     kw = {"settle_s": 0.1, "episode_s": 0.1, **kw}
     return gym.make("MotorSuspensionControl-v0", **kw)

@@ -320,9 +320,10 @@ FAST = {"reassoc", "contract"}
 # without numba's runtime: they allocate nothing (their callers pass every scratch array, as
 # the kernels below take theirs), and numba then emits none of the atomic reference counting
 # it wraps around each array argument, view and call otherwise, 13 % of a Newmark step and
-# most of the fixed cost of a short chunk (docs/control.md, "Speed"). A kernel that allocates
-# does not compile under these options, so an allocation cannot slip back in unnoticed.
-# (numba's `_nrt` option; the functions a kernel calls are compiled with its options.)
+# most of the fixed cost of a short chunk (docs/control.md, "Speed"). numba's `_nrt` option:
+# an allocation in a kernel, or in a function first compiled from it, does not compile; a
+# function already compiled for another caller is linked as it is, which only the allocation
+# count of tests/test_control_env.py sees.
 STEP_KERNEL = dict(cache=True, fastmath=FAST, _nrt=False)
 
 @numba.njit(cache=True, fastmath=FAST)
