@@ -152,7 +152,6 @@ class ExudynEngine(EngineBase):
         return res
 
 
-
 ENGINE = ExudynEngine()
 
 __all__ = ["ENGINE", "ExudynEngine", "build_system", "solve", "ExudynSystem", "NEWTON_OPTIONS", "KINEMATICS", "REQUIRED_EXUDYN",

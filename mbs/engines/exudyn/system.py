@@ -402,9 +402,9 @@ class ExudynSystem:
         in each Newton update on Exudyn's assembled iteration matrix, one factorisation per
         run) or "exudyn" (Exudyn's own modified Newton with the analytic contact Jacobian: what
         ``mbs.SolveDynamic(system.settings)`` runs; the default, and the only path, with
-        contact="connector"); None: the contact's own (newton_path). If the accelerated update's check of the system fails (a user
-        changed the track or added constraints), the run is repeated on "exudyn" with a
-        warning. solution_file: Exudyn's solution file for its SolutionViewer (every
+        contact="connector"); None: the contact's own (newton_path). If the accelerated
+        update's check of the system fails (a user changed the track or added constraints),
+        the run is repeated on "exudyn" with a warning. solution_file: Exudyn's solution file for its SolutionViewer (every
         solution_period s, default 1 ms). sensors_dir: add the output sensors, written there.
         """
         from ...util.progress import PROGRESS_MIN_STEPS
